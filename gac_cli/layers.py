@@ -25,7 +25,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("nearest", "robot"),
     ("controllers",),
     ("sim",),
-    ("analysis",),
+    ("analysis", "export"),  # export: the C library of a task (above sim: it records runs, emulates a contact sensor)
     ("app",),
     ("cli",),
 )

@@ -29,6 +29,26 @@ def test_fk_jacobian_gravity_equal_pinocchio(tool):
         assert abs(abs(float(x[3:] @ pose.Q)) - 1.0) < 1e-12  # the same rotation (up to the sign of Q)
         np.testing.assert_allclose(np.array(f["jacobian"](q)), robot.jacobian(q), atol=1e-12)
         np.testing.assert_allclose(np.array(f["gravity"](q)).ravel(), robot.gravity(q), atol=1e-11)
+        np.testing.assert_allclose(np.array(f["mass_matrix"](q)), robot.mass_matrix(q), rtol=0, atol=1e-12)
+
+
+def test_mass_matrix_is_the_plants():
+    """M(q) of the chain against MuJoCo's own (the plant's) mass matrix, armature included."""
+    import mujoco
+
+    robot = RobotModel.load("lwr4", TOOLS[0])
+    f = SymbolicChain(robot.mjcf_path, TOOLS[0]).functions()
+    mj = mujoco.MjModel.from_xml_path(str(robot.mjcf_path))
+    data = mujoco.MjData(mj)
+    rng = np.random.default_rng(2)
+    for _ in range(10):
+        q = rng.uniform(robot.q_lower, robot.q_upper)
+        data.qpos[:] = q
+        mujoco.mj_forward(mj, data)
+        M = np.zeros((mj.nv, mj.nv))
+        mujoco.mj_fullM(mj, data, M)
+        np.testing.assert_allclose(np.array(f["mass_matrix"](q)), M, rtol=0, atol=1e-12)
+        assert np.min(np.linalg.eigvalsh(M)) > 0.004  # armature keeps it well away from singular
 
 
 def test_gravity_is_not_trivially_zero():

@@ -62,9 +62,9 @@ static int gac_chol_solve(int n, double a[GAC_M][GAC_M], const double* b, double
 }
 
 static int gac_newton_direction(const double* g, const double* hm, const int* free_, int k, double* d) {
-  double a[GAC_M][GAC_M], at[GAC_M][GAC_M], b[GAC_M], x[GAC_M], dmin, dmax = 0.0, beta, tau;
+  double a[GAC_M][GAC_M] = {{0.0}}, at[GAC_M][GAC_M], b[GAC_M], x[GAC_M], dmin, dmax = 0.0, beta, tau;
   int i, j, r;
-  for (i = 0; i < k; ++i) {
+  for (i = 0; i < k; ++i) { /* k >= 1 (the caller checks); a is zeroed for the compiler's flow analysis */
     for (j = 0; j < k; ++j) a[i][j] = hm[free_[i] + GAC_M * free_[j]];
     b[i] = -g[free_[i]];
   }
@@ -115,13 +115,13 @@ static int gac_escape(casadi_real* z, casadi_real* out, casadi_int* iw, casadi_r
                       double* s, double* f, double* g, double* hm) {
   const int m = GAC_M;
   double a[GAC_M][GAC_M], v[GAC_M], vv[GAC_M], s_new[GAC_M], step[GAC_M];
-  double lam, scale = 0.0, gv = 0.0, tmax = 0.0, t, gs, ss, f_new, allowance, sg, s_best[GAC_M], f_best = 0.0;
+  double lam, scale = 0.0, gv = 0.0, tmax = 0.0, t, gs, ss, f_new, allowance, sg, s_best[GAC_M] = {0.0}, f_best = 0.0;
   int free_[GAC_M], n, i, j, k, pass, evaluated = 0, found = 0;
   n = gac_free_set(s, g, lo, hi, free_);
   if (n == 0) return 0;
   for (i = 0; i < m; ++i) if (fabs(hm[i + m * i]) > scale) scale = fabs(hm[i + m * i]);
   for (i = 0; i < n; ++i) for (j = 0; j < n; ++j) a[i][j] = hm[free_[i] + m * free_[j]];
-  for (i = 0; i < n; ++i) vv[i] = 0.0;
+  for (i = 0; i < m; ++i) vv[i] = 0.0; /* (all m: compilers cannot see that only n are read) */
   if (gac_chol_solve(n, a, vv, v)) return 0; /* positive definite: a minimum, nothing to escape (the common case) */
   lam = gac_min_eig(n, a, v);
   if (!(lam < -GAC_NEGCURV * scale)) return 0;

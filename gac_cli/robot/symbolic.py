@@ -13,9 +13,13 @@ functions of q:
   (origin at the tool point, world axes): the linear part by differentiating
   p, the angular part from the joints' world axes;
 * the gravity torque ``g(q) = dV/dq``, ``V = -sum_b m_b g0 . c_b(q)`` (the
-  bodies' masses and centres of mass, MuJoCo's gravity vector).
+  bodies' masses and centres of mass, MuJoCo's gravity vector);
+* the joint-space inertia ``M(q) = sum_b m_b Jc_b^T Jc_b + Jw_b^T R_b I_b R_b^T Jw_b
+  + diag(armature)`` (``Jc_b`` the Jacobian of the body's centre of mass, ``Jw_b``
+  its angular Jacobian, ``I_b`` its principal inertia in the frame ``body_iquat``,
+  the armature MuJoCo's ``dof_armature``; pinocchio's ``crba`` adds the same).
 
-``tests/test_symbolic_robot.py`` checks all three against pinocchio to 1e-12.
+``tests/test_symbolic_robot.py`` checks all four against pinocchio to 1e-12.
 Only serial chains of hinge joints are supported (the LWR4+); anything else
 raises GacError.
 """
@@ -70,6 +74,7 @@ class SymbolicChain:
         R: ca.SX = ca.SX.eye(3)
         p: ca.SX = ca.SX.zeros(3)
         axes_world, potential = [], 0
+        inertia = ca.SX.zeros(self.nq, self.nq)
         g0 = ca.DM(np.asarray(model.opt.gravity, float))
         k = 0
         for body in chain:
@@ -84,7 +89,16 @@ class SymbolicChain:
                 axes_world.append((R @ ca.DM(axis / np.linalg.norm(axis)), k))
                 k += 1
             com = p + R @ ca.DM(model.body_ipos[body])
-            potential = potential - float(model.body_mass[body]) * ca.dot(g0, com)
+            mass = float(model.body_mass[body])
+            potential = potential - mass * ca.dot(g0, com)
+            # this body's share of M(q): translation of its centre of mass, rotation about it
+            jc = ca.jacobian(com, q)
+            jw = ca.SX.zeros(3, self.nq)
+            for axis_w, idx in axes_world:
+                jw[:, idx] = axis_w
+            Ri = R @ _rot(model.body_iquat[body])
+            I_world = Ri @ ca.diag(ca.DM(model.body_inertia[body])) @ Ri.T
+            inertia = inertia + mass * (jc.T @ jc) + jw.T @ I_world @ jw
         # the flange site in its body, then the task's tool transform
         p = p + R @ ca.DM(model.site_pos[site])
         R = R @ _rot(model.site_quat[site])
@@ -98,13 +112,16 @@ class SymbolicChain:
             omega_cols[idx] = axis_w
         self.jacobian = ca.vertcat(ca.jacobian(p_tool, q), ca.horzcat(*omega_cols))
         self.gravity = ca.gradient(potential, q)
+        armature = np.array([model.dof_armature[int(model.jnt_dofadr[j])] for j in joints], float)
+        self.mass_matrix = inertia + ca.diag(ca.DM(armature))
 
     def functions(self) -> dict[str, ca.Function]:
-        """``fk(q) -> [p; Q]``, ``jacobian(q) -> J (6 x nq)``, ``gravity(q) -> g (nq)`` as CasADi Functions."""
+        """``fk(q) -> [p; Q]``, ``jacobian(q) -> J (6 x nq)``, ``gravity(q) -> g (nq)``, ``mass_matrix(q) -> M``."""
         return {
             "fk": ca.Function("fk", [self.q], [ca.vertcat(self.position, self.quaternion)]),
             "jacobian": ca.Function("jacobian", [self.q], [self.jacobian]),
             "gravity": ca.Function("gravity", [self.q], [self.gravity]),
+            "mass_matrix": ca.Function("mass_matrix", [self.q], [self.mass_matrix]),
         }
 
 

@@ -1,0 +1,282 @@
+"""Compile an exported library and call it from Python: one ctypes call per cycle over preallocated buffers.
+
+:func:`build_library` compiles ``NAME.c`` with the system compiler and the
+flags the export promises (``-std=c99 -Wall -Wextra -Werror -O2``, plus
+``-shared -fPIC``) into the evaluator cache (``$GAC_CACHE_DIR``, see
+:func:`gac_cli.codegen.cache_dir`), keyed by a hash of the sources, the
+compiler and the flags. :class:`ExportedLibrary` loads it and builds the
+ctypes twins of ``NAME_input``, ``NAME_output``, ``NAME_params`` and
+``NAME_kin`` (checked against the library's own ``sizeof``), and
+:class:`CContext` is one controller context with its input and output
+structs: write the input through the numpy views, call :meth:`CContext.step`
+(or ``step_q``) -- a ``functools.partial`` over three pointers, so the call
+converts no arguments -- and read the output struct.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import functools
+import hashlib
+import os
+import subprocess
+import tempfile
+import threading
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gac_cli import codegen
+from gac_cli.errors import GacError
+from gac_cli.export.generate import ExportSources
+
+#: what the export promises to compile with (the issue's flags), and what a shared library needs
+CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-O2")
+SHARED_FLAGS = ("-shared", "-fPIC")
+STATUS = {0: "ok", 1: "stopped", 2: "bad input", 3: "not started", 4: "bad argument"}
+CONTROLLER_CODES = {"gac": 0, "gac-paper": 0, "gc": 1, "dc": 2}
+
+_lock = threading.Lock()
+_loaded: dict[str, ExportedLibrary] = {}
+
+
+def compile_sources(sources: ExportSources, target: Path, flags: tuple[str, ...] = CFLAGS) -> None:
+    """Compile ``NAME.c`` of ``sources`` into the shared library ``target``; raises GacError with the compiler's output."""
+    cc = codegen.compiler()
+    if cc is None:
+        raise GacError("no C compiler found (set CC or install cc/gcc): the exported library cannot be built")
+    target.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="gac-export-") as tmp:
+        for fname in (f"{sources.name}.h", f"{sources.name}.c"):
+            (Path(tmp) / fname).write_text(sources.files[fname], encoding="utf-8")
+        tmp_so = target.parent / f".{target.name}.{os.getpid()}.{threading.get_ident()}.tmp"
+        cmd = [cc, *flags, *SHARED_FLAGS, str(Path(tmp) / f"{sources.name}.c"), "-o", str(tmp_so), "-lm"]
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+        if proc.returncode != 0:
+            tmp_so.unlink(missing_ok=True)
+            raise GacError(f"{' '.join(cmd)} failed ({proc.returncode}):\n{proc.stderr.strip()[:4000]}")
+        os.replace(tmp_so, target)  # atomic: concurrent processes see a complete library or none
+
+
+def build_library(sources: ExportSources) -> Path:
+    """The compiled shared library of ``sources`` (compiled on first use, then cached)."""
+    cc = codegen.compiler() or ""
+    text = "\0".join((sources.files[f"{sources.name}.h"], sources.files[f"{sources.name}.c"], cc, *CFLAGS))
+    key = hashlib.sha256(text.encode()).hexdigest()[:24]
+    path = codegen.cache_dir() / "export" / f"lib{sources.name}_{key}.so"
+    with _lock:
+        if not path.exists():
+            compile_sources(sources, path)
+    return path
+
+
+def _struct(name: str, fields: list[tuple[str, Any]]) -> type[ctypes.Structure]:
+    return type(name, (ctypes.Structure,), {"_fields_": fields})
+
+
+class ExportedLibrary:
+    """A loaded exported library: its functions and the ctypes twins of its structs.
+
+    Args:
+        path: the shared library (:func:`build_library`).
+        sources: what it was built from (sizes, name, phases).
+    """
+
+    def __init__(self, path: Path, sources: ExportSources):
+        self.path = Path(path)
+        self.sources = sources
+        self.name = sources.name
+        nq, mm = sources.nq, sources.max_m
+        self.nq, self.max_m = nq, mm
+        self.with_kinematics = sources.with_kinematics
+        self.dll = ctypes.PyDLL(str(self.path))  # the GIL stays held for the microsecond call
+        d, i, ll = ctypes.c_double, ctypes.c_int, ctypes.c_longlong
+        self.DCParams = _struct(
+            "DCParams",
+            [
+                (f, d)
+                for f in "sigma0_t sigma0_r sigma1_t sigma1_r sigma2_t sigma2_r fc tau_c theta d_tr_t d_tr_r d_min_t d_min_r".split()
+            ],
+        )
+        self.Params = _struct(
+            "Params",
+            [
+                ("controller", i),
+                ("safety", i),
+                ("delay_cycles", i),
+                ("dt", d),
+                ("max_iterations", i),
+                ("dc", self.DCParams),
+            ],
+        )
+        self.Input = _struct(
+            "Input",
+            [
+                ("t", d),
+                ("q", d * nq),
+                ("qdot", d * nq),
+                ("wrench_ext", d * 6),
+                ("wrench_contact", d * 6),
+                ("p", d * 3),
+                ("Q", d * 4),
+                ("J", (d * nq) * 6),
+                ("M", (d * nq) * nq),
+                ("g", d * nq),
+            ],
+        )
+        self.Output = _struct(
+            "Output",
+            [
+                ("status", i),
+                ("flags", i),
+                ("phase", i),
+                ("switched", i),
+                ("t", d),
+                ("tau", d * nq),
+                ("tau_total", d * nq),
+                ("torque_demand", d),
+                ("u", d * 6),
+                ("have_pose", i),
+                ("p", d * 3),
+                ("Q", d * 4),
+                ("twist", d * 6),
+                ("have_nearest", i),
+                ("sigma", d * mm),
+                ("psi", d),
+                ("position_error", d),
+                ("angle_error", d),
+                ("pd", d * 3),
+                ("Qd", d * 4),
+                ("e", d * 6),
+                ("have_energy", i),
+                ("stored_energy", d),
+                ("rho", d),
+                ("K_max", d),
+                ("S_max", d),
+                ("observer_energy", d),
+                ("passivity_damping", d),
+                ("iterations", i),
+                ("rejected", ll),
+                ("errors", ll),
+                ("anchor", d * 7),
+            ],
+        )
+        self.Kin = _struct("Kin", [("p", d * 3), ("Q", d * 4), ("J", (d * nq) * 6), ("M", (d * nq) * nq), ("g", d * nq)])
+        sizes = (ctypes.c_size_t * 4)()
+        self._fn("sizes", None, [ctypes.c_void_p])(sizes)
+        want = [ctypes.sizeof(self.Input), ctypes.sizeof(self.Output), ctypes.sizeof(self.Params)]
+        if list(sizes)[:3] != want:
+            raise GacError(f"{self.path}: struct sizes {list(sizes)[:3]} != the binding's {want} (stale library?)")
+        self.context_size = int(sizes[3])
+        vp = ctypes.c_void_p
+        self.init = self._fn("init", ctypes.c_int, [vp, vp])
+        self.start_phase = self._fn("start_phase", ctypes.c_int, [vp, ctypes.c_int, vp])
+        self.step = self._fn("step", ctypes.c_int, [vp, vp, vp])
+        self.step_q = self._fn("step_q", ctypes.c_int, [vp, vp, vp]) if self.with_kinematics else None
+        self.kinematics = self._fn("kinematics", ctypes.c_int, [vp, vp]) if self.with_kinematics else None
+        self.stored_energy = self._fn("stored_energy", ctypes.c_int, [vp, ctypes.c_double, vp])
+        self.default_params_fn = self._fn("default_params", None, [vp])
+        self.phase_count = int(self._fn("phase_count", ctypes.c_int, [])())
+
+    def _fn(self, what: str, restype: Any, argtypes: list[Any]) -> Any:
+        fn = getattr(self.dll, f"{self.name}_{what}")
+        fn.restype = restype
+        fn.argtypes = argtypes
+        return fn
+
+    def default_params(self) -> ctypes.Structure:
+        """``NAME_default_params``: GAC, the phases' safety setting, one cycle of delay, 1 ms."""
+        p = self.Params()
+        self.default_params_fn(ctypes.addressof(p))
+        return p
+
+    def params(
+        self, controller: str = "gac", *, safety: bool | None = None, delay_cycles: int = 1, dt: float = 1e-3
+    ) -> ctypes.Structure:
+        """Parameters for a controller name (``gac``, ``gac-paper``, ``gc``, ``dc``) as :func:`make_controller` takes them."""
+        if controller not in CONTROLLER_CODES:
+            from gac_cli.errors import UnknownNameError
+
+            raise UnknownNameError("controller", controller, list(CONTROLLER_CODES))
+        p = self.default_params()
+        p.controller = CONTROLLER_CODES[controller]
+        p.safety = 0 if controller == "gac-paper" else (-1 if safety is None else int(bool(safety)))
+        p.delay_cycles = int(delay_cycles)
+        p.dt = float(dt)
+        return p
+
+    def context(self, params: ctypes.Structure | None = None) -> CContext:
+        """A new controller context (its own state and buffers)."""
+        return CContext(self, self.default_params() if params is None else params)
+
+
+class CContext:
+    """One controller context of an :class:`ExportedLibrary`, with its input and output structs.
+
+    Attributes (numpy views of the input struct, write into them): ``q``,
+    ``qdot``, ``wrench_ext``, ``wrench_contact``, ``p``, ``Q``, ``J``,
+    ``M``, ``g``; ``input.t``. ``output`` is the output struct; ``tau``,
+    ``tau_total`` ... are numpy views of it (read them before the next step).
+    """
+
+    def __init__(self, lib: ExportedLibrary, params: ctypes.Structure):
+        self.lib = lib
+        self.params = params
+        self._ctx = (ctypes.c_double * (lib.context_size // 8 + 1))()
+        self.input = lib.Input()
+        self.output = lib.Output()
+        ptr = ctypes.addressof
+        self._ptr = ptr(self._ctx)
+        status = lib.init(self._ptr, ptr(params))
+        if status != 0:
+            raise GacError(f"{lib.name}_init refused the parameters (status {status}: {STATUS.get(status, status)})")
+        ins, outs = ptr(self.input), ptr(self.output)
+        self.step = functools.partial(lib.step, self._ptr, ins, outs)  #: run one cycle from the whole input
+        #: run one cycle from t, q, qdot and the wrenches (kinematics in C); None without kinematics
+        self.step_q = functools.partial(lib.step_q, self._ptr, ins, outs) if lib.step_q is not None else None
+        view = np.ctypeslib.as_array
+        i, o = self.input, self.output
+        self.q, self.qdot, self.wrench_ext, self.wrench_contact = view(i.q), view(i.qdot), view(i.wrench_ext), view(
+            i.wrench_contact
+        )
+        self.p, self.Q, self.J, self.M, self.g = view(i.p), view(i.Q), view(i.J), view(i.M), view(i.g)
+        self.tau, self.tau_total, self.u = view(o.tau), view(o.tau_total), view(o.u)
+        self.out_p, self.out_Q, self.twist, self.sigma = view(o.p), view(o.Q), view(o.twist), view(o.sigma)
+        self._anchor = (ctypes.c_double * 7)()
+        self._energy = ctypes.c_double(0.0)
+        self._kin = lib.Kin() if lib.with_kinematics else None
+
+    def start_phase(self, phase: int, anchor: Any) -> int:
+        """``NAME_start_phase``: 0 (ok) or 4 (bad argument)."""
+        self._anchor[:] = [float(v) for v in np.asarray(anchor, float).reshape(7)]
+        return int(self.lib.start_phase(self._ptr, int(phase), ctypes.addressof(self._anchor)))
+
+    def stored_energy(self, psi: float) -> float:
+        """``NAME_stored_energy`` at ``psi``: J, or NaN where it is undefined."""
+        ok = self.lib.stored_energy(self._ptr, float(psi), ctypes.addressof(self._energy))
+        return float(self._energy.value) if ok else float("nan")
+
+    def kinematics(self, q: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+        """``NAME_kinematics``: (p, Q, J, M, g) at q, or None when q or a result is not finite (or no kinematics)."""
+        if self._kin is None:
+            return None
+        qa = (ctypes.c_double * self.lib.nq)(*[float(v) for v in np.asarray(q, float).reshape(self.lib.nq)])
+        ok = self.lib.kinematics(ctypes.addressof(qa), ctypes.addressof(self._kin))
+        if not ok:
+            return None
+        k, view = self._kin, np.ctypeslib.as_array
+        return view(k.p).copy(), view(k.Q).copy(), view(k.J).copy(), view(k.M).copy(), view(k.g).copy()
+
+
+def load(sources: ExportSources) -> ExportedLibrary:
+    """The compiled, loaded library of ``sources`` (once per process and library file)."""
+    path = build_library(sources)
+    with _lock:
+        lib = _loaded.get(str(path))
+        if lib is None:
+            lib = _loaded[str(path)] = ExportedLibrary(path, sources)
+    return lib
+
+
+__all__ = ["CFLAGS", "CContext", "ExportedLibrary", "build_library", "compile_sources", "load"]
