@@ -141,6 +141,7 @@ def _run_one(
     seed: int,
     duration: float | None,
     operator: str = DEFAULT_OPERATOR,
+    backend: str = "python",
 ) -> RunRecord:
     """Worker: one simulated run (top-level so process pools can pickle it)."""
     from gac_cli.sim.human import sample_population
@@ -148,7 +149,12 @@ def _run_one(
 
     task = _cached_task(task_path)
     subj = sample_population(n_subjects, seed)[subject]
-    res = simulate(task, controller, subj, operator=operator, seed=seed, duration=duration)
+    ctrl: Any = controller
+    if backend != "python":  # the task's exported library (generated and compiled once per process)
+        from gac_cli.export.controller import make_backend_controller
+
+        ctrl = make_backend_controller(task, controller, backend)
+    res = simulate(task, ctrl, subj, operator=operator, seed=seed, duration=duration)
     m = compute_metrics(res).as_dict()
     return RunRecord(
         subject,
@@ -185,14 +191,18 @@ def run_comparison(
     all_metrics: bool = False,
     progress: Callable[[RunRecord], None] | None = None,
     operator: str = DEFAULT_OPERATOR,
+    backend: str = "python",
 ) -> Comparison:
     """Run every subject under every controller and compute the paired tests (first controller vs each other).
 
-    ``operator`` is the simulated person's model (a name of ``gac_cli.sim.human.OPERATORS``).
+    ``operator`` is the simulated person's model (a name of ``gac_cli.sim.human.OPERATORS``); ``backend``
+    where the controllers run: ``python`` or ``c`` (the task's exported library, docs/export.md).
     """
     t0 = time.perf_counter()
     jobs = jobs or os.cpu_count() or 1
-    work = [(str(task_path), c, i, subjects, seed, duration, operator) for i in range(subjects) for c in controllers]
+    work = [
+        (str(task_path), c, i, subjects, seed, duration, operator, backend) for i in range(subjects) for c in controllers
+    ]
     records: list[RunRecord] = []
     if jobs == 1:
         for w in work:

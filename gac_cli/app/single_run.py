@@ -9,7 +9,8 @@ from typing import Any
 
 from gac_cli.analysis.metrics import PASSIVITY_TOLERANCE_J, Metrics, compute_metrics, compute_safety, is_passive
 from gac_cli.app.output import dump_json, write_atomic
-from gac_cli.controllers import make_controller
+from gac_cli.export.controller import make_backend_controller
+from gac_cli.export.record import StateRecorder, write_states_csv
 from gac_cli.robot.model import RobotModel
 from gac_cli.sim.human import DEFAULT_OPERATOR, SubjectParams
 from gac_cli.sim.run import SimulationResult, simulate
@@ -45,10 +46,15 @@ def run_single(
     video: Path | None = None,
     video_size: tuple[int, int] = (640, 480),
     operator: str = DEFAULT_OPERATOR,
+    backend: str = "python",
+    states_csv: bool = False,
 ) -> RunReport:
     """Simulate ``controller`` on ``task`` with ``subject`` as the operator model ``operator``.
 
     Writes ``out/run.npz``, ``summary.json`` (and figures); nothing is written when ``out`` is None.
+    ``backend``: ``python`` (gac_cli.controllers) or ``c`` (the task's exported library, docs/export.md);
+    ``states_csv``: also write ``out/states.csv``, what the controller read and commanded each cycle
+    (the input of an exported library's ``example``).
     ``video`` (.mp4 or .gif) renders the run offscreen afterwards at ``video_size`` (needs the
     ``video`` extra, checked before the run: :func:`gac_cli.analysis.video.require_video`).
     """
@@ -58,8 +64,12 @@ def run_single(
 
         require_video(video, video_size)
         recorder = FrameRecorder(label=f"{task.name} / {controller.upper()} / subject {subject.index}")
-    ctrl = make_controller(controller, RobotModel.load(task.spec.robot.model, task.tool), solver)
-    hooks = [recorder] if recorder is not None else []
+    robot = RobotModel.load(task.spec.robot.model, task.tool)
+    ctrl = make_backend_controller(task, controller, backend, robot, solver=solver)
+    hooks: list[Any] = [recorder] if recorder is not None else []
+    states = StateRecorder() if states_csv and out is not None else None
+    if states is not None:
+        hooks.append(states)
     result = simulate(
         task, ctrl, subject, operator=operator, seed=seed, duration=duration, progress=progress, hooks=hooks
     )
@@ -70,6 +80,7 @@ def run_single(
         "subject": subject.index,
         "seed": seed,
         "operator": operator,
+        "backend": backend,
         "completed": result.completed,
         "status": result.status,
         "switch_times_s": result.switch_times,
@@ -103,6 +114,10 @@ def run_single(
         )
         summary["log"] = str(log_path)
         files.append(log_path)
+        if states is not None and states.rows:
+            csv_path = write_states_csv(out / "states.csv", states.states(), robot)
+            summary["states_csv"] = str(csv_path)
+            files.append(csv_path)
         if plot:
             from gac_cli.analysis.plots import plot_run
 

@@ -67,6 +67,7 @@ class RunSpec:
     subject: int
     controller: str
     operator: str
+    backend: str = "python"  #: where the controller runs: python or c (the exported library, docs/export.md)
 
 
 @dataclass
@@ -335,6 +336,7 @@ def execute(spec: RunSpec) -> dict[str, Any]:
         "subject": spec.subject,
         "controller": spec.controller,
         "operator": spec.operator,
+        "backend": spec.backend,
     }
     try:
         setup = cell_setup(study, spec.cell)
@@ -344,8 +346,15 @@ def execute(spec: RunSpec) -> dict[str, Any]:
         if setup.traits:
             subject = dataclasses.replace(subject, **setup.traits)  # type: ignore[arg-type]  # float traits
         robot = RobotModel.load(setup.model.spec.robot.model, setup.model.tool)
-        if spec.controller == "dc" and setup.dc:
-            ctrl: Any = DCController(robot, None, DCParameters(**setup.dc))
+        if spec.backend != "python":  # the model's exported library; the world's objects are its contact sensor
+            from gac_cli.export.controller import make_backend_controller
+            from gac_cli.sim.environment import objects_from_spec
+
+            contacts = {o.name: o for o in objects_from_spec(setup.world.spec.environment)}
+            dc = DCParameters(**setup.dc) if spec.controller == "dc" and setup.dc else None
+            ctrl: Any = make_backend_controller(setup.model, spec.controller, spec.backend, robot, contacts=contacts, dc=dc)
+        elif spec.controller == "dc" and setup.dc:
+            ctrl = DCController(robot, None, DCParameters(**setup.dc))
         else:
             ctrl = make_controller(spec.controller, robot)
         op_name = DEFAULT_OPERATOR if spec.operator == "default" else spec.operator

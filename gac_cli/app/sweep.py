@@ -25,6 +25,7 @@ Output folder (``--out``):
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import math
 import time
@@ -108,18 +109,21 @@ def run_sweep(
     scheduler: str | None = None,
     progress: Callable[[int, int, int], None] | None = None,
     figures: bool = True,
+    backend: str = "python",
 ) -> SweepResult:
     """Make every missing run of ``study`` into ``out``, then the table, tests, figures and summary.
 
     ``progress(done, failed, total)`` is called as runs finish (``done`` counts
-    the runs found in ``out`` too). Raises TaskFileError when ``out`` holds the
-    results of another study.
+    the runs found in ``out`` too). ``backend``: where the missing runs' controllers
+    run, ``python`` or ``c`` (each row says which; runs found in ``out`` are kept
+    whichever made them). Raises TaskFileError when ``out`` holds the results of
+    another study.
     """
     t0 = time.perf_counter()
     runs_dir = prepare_folder(study, out)
     runs = study.runs()
     done = {p.stem for p in runs_dir.glob("*.json")}
-    todo = [r for r in runs if r.run_id not in done]
+    todo = [dataclasses.replace(r, backend=backend) for r in runs if r.run_id not in done]
     failed = sum(1 for p in runs_dir.glob("*.json") if _is_error(json.loads(p.read_text())))
     if progress:
         progress(len(runs) - len(todo), failed, len(runs))

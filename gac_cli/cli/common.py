@@ -151,6 +151,14 @@ def parse_controller(text: str) -> str:
     return low
 
 
+def parse_backend(text: str) -> str:
+    """Where a controller runs: ``python`` (gac_cli.controllers) or ``c`` (the task's exported library), lower-cased."""
+    low = str(text).lower()
+    if low not in ("python", "c"):
+        raise typer.BadParameter(str(UnknownNameError("backend", text, ("python", "c"))))
+    return low
+
+
 def parse_output_dir(text: str | Path) -> Path:
     """An output folder that can be written: created and probed with a temporary file, then left as it was.
 

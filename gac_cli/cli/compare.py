@@ -23,6 +23,7 @@ from gac_cli.cli.common import (
     err_console,
     fail,
     load_task_or_exit,
+    parse_backend,
     parse_duration,
     parse_output_dir,
     print_json,
@@ -80,6 +81,12 @@ def compare_cmd(
         help="Simulated person's model: corrective (default) | compliant | all (every model, then which results "
         "hold under every model).",
     ),
+    backend: str = typer.Option(
+        "python",
+        "--backend",
+        help="python | c: run the controllers in Python or as the task's exported C library (docs/export.md).",
+        parser=parse_backend,
+    ),
 ) -> None:
     """Rerun the paper's experiment over simulated subjects and print a table like Table II/III.
 
@@ -103,14 +110,16 @@ def compare_cmd(
     for person in persons:
         where = out if len(persons) == 1 else out / person
         if as_json or not stderr_is_interactive():
-            comp = run_comparison(path, model.name, names, subjects, seed, jobs, duration, all_metrics, operator=person)
+            comp = run_comparison(
+                path, model.name, names, subjects, seed, jobs, duration, all_metrics, operator=person, backend=backend
+            )
         else:
             columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
             with Progress(*columns, console=err_console) as prog:
                 tid = prog.add_task(escape(f"{model.name} ({person}): runs"), total=subjects * len(names))
                 comp = run_comparison(
                     path, model.name, names, subjects, seed, jobs, duration, all_metrics,
-                    progress=lambda r: prog.advance(tid), operator=person,  # noqa: B023 (used at once)
+                    progress=lambda r: prog.advance(tid), operator=person, backend=backend,  # noqa: B023 (used at once)
                 )  # fmt: skip
         data = write_outputs(comp, model, where)
         if vsize is not None:

@@ -24,6 +24,7 @@ from gac_cli.cli.common import (
     err_console,
     fail,
     load_task_or_exit,
+    parse_backend,
     parse_controller,
     parse_duration,
     parse_output_dir,
@@ -79,17 +80,28 @@ def simulate_cmd(
         None, "--video", help="Render the run to FILE.mp4 or FILE.gif (30 fps; needs the 'video' extra)."
     ),
     video_size: str = typer.Option("640x480", "--video-size", help="Video frame size, WIDTHxHEIGHT pixels."),
+    backend: str = typer.Option(
+        "python",
+        "--backend",
+        help="python | c: run the controller in Python or as the task's exported C library (docs/export.md).",
+        parser=parse_backend,
+    ),
+    states_csv: bool = typer.Option(
+        False, "--states-csv", help="Also write OUT/states.csv: what the controller read and commanded each cycle."
+    ),
 ) -> None:
     """Simulate a simulated operator guiding the LWR4+ along a task, at 1 kHz.
 
     Writes OUT/run.npz (t, q, qdot, tau, x, v, sigma, psi, errors, wrenches, phase,
-    storage) and OUT/summary.json, prints the metrics and the passivity check.
+    storage) and OUT/summary.json (and OUT/states.csv with --states-csv), prints
+    the metrics and the passivity check.
     Exit code 1 when the run diverged (the plant's state is no longer finite;
     psi* >= 1 and solver failures do not stop a run); the log up to that point
     is still written.
     """
     from gac_cli.app.single_run import run_single
     from gac_cli.controllers import CONTROLLERS
+    from gac_cli.errors import GacError
     from gac_cli.sim.human import OPERATORS, sample_population
 
     name = check_name("controller", controller, CONTROLLERS)
@@ -112,6 +124,8 @@ def simulate_cmd(
                 out=out,
                 plot=plot,
                 operator=person,
+                backend=backend,
+                states_csv=states_csv,
                 **vid,
             )
         else:
@@ -126,10 +140,13 @@ def simulate_cmd(
                 tid = prog.add_task(escape(f"{model.name} / {name}"), total=limit)
                 report = run_single(
                     model, name, subj, seed=seed, duration=duration, solver=solver, out=out, plot=plot,
-                    progress=lambda t: prog.update(tid, completed=t), operator=person, **vid,
+                    progress=lambda t: prog.update(tid, completed=t), operator=person, backend=backend,
+                    states_csv=states_csv, **vid,
                 )  # fmt: skip
     except ValueError as exc:  # an unknown or unusable solver
         fail(str(exc), EXIT_USAGE)
+    except GacError as exc:  # --backend c without a working C compiler
+        fail(str(exc), EXIT_FAILED)
     if as_json:
         print_json(report.summary)
     else:

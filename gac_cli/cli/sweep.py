@@ -18,6 +18,7 @@ from gac_cli.cli.common import (
     console,
     err_console,
     fail,
+    parse_backend,
     print_json,
     stderr_is_interactive,
 )
@@ -41,6 +42,12 @@ def sweep_cmd(
         None, "--scheduler", help="'local' (a dask LocalCluster) or tcp://HOST:PORT of a running Dask scheduler."
     ),
     as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
+    backend: str = typer.Option(
+        "python",
+        "--backend",
+        help="python | c: run the controllers in Python or as the model's exported C library (docs/export.md).",
+        parser=parse_backend,
+    ),
 ) -> None:
     """Run every cell x subject x controller of a study; write each run as it ends, then the table, tests and figures.
 
@@ -65,7 +72,7 @@ def sweep_cmd(
     total = len(st.runs())
     try:
         if as_json or not stderr_is_interactive():
-            result = run_sweep(st, folder, jobs=jobs, scheduler=scheduler)
+            result = run_sweep(st, folder, jobs=jobs, scheduler=scheduler, backend=backend)
         else:
             columns = (
                 TextColumn("{task.description}"),
@@ -82,7 +89,7 @@ def sweep_cmd(
                 def progress(done: int, failed: int, total: int) -> None:
                     prog.update(tid, completed=done, failed=failed)
 
-                result = run_sweep(st, folder, jobs=jobs, scheduler=scheduler, progress=progress)
+                result = run_sweep(st, folder, jobs=jobs, scheduler=scheduler, progress=progress, backend=backend)
     except TaskFileError as exc:
         fail("\n".join(str(p) for p in exc.problems), EXIT_USAGE)
     except GacError as exc:

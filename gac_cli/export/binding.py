@@ -36,6 +36,12 @@ CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-O2")
 SHARED_FLAGS = ("-shared", "-fPIC")
 STATUS = {0: "ok", 1: "stopped", 2: "bad input", 3: "not started", 4: "bad argument"}
 CONTROLLER_CODES = {"gac": 0, "gac-paper": 0, "gc": 1, "dc": 2}
+#: the output struct's ints, in order (then two long longs, then the doubles)
+OUTPUT_INTS = ("status", "flags", "phase", "switched", "have_pose", "have_nearest", "have_energy", "iterations")
+#: the output's scalar doubles (the others are arrays)
+OUTPUT_SCALARS = frozenset(
+    "t psi position_error angle_error torque_demand stored_energy rho K_max S_max observer_energy passivity_damping".split()
+)
 
 _lock = threading.Lock()
 _loaded: dict[str, ExportedLibrary] = {}
@@ -128,38 +134,10 @@ class ExportedLibrary:
         self.Output = _struct(
             "Output",
             [
-                ("status", i),
-                ("flags", i),
-                ("phase", i),
-                ("switched", i),
-                ("t", d),
-                ("tau", d * nq),
-                ("tau_total", d * nq),
-                ("torque_demand", d),
-                ("u", d * 6),
-                ("have_pose", i),
-                ("p", d * 3),
-                ("Q", d * 4),
-                ("twist", d * 6),
-                ("have_nearest", i),
-                ("sigma", d * mm),
-                ("psi", d),
-                ("position_error", d),
-                ("angle_error", d),
-                ("pd", d * 3),
-                ("Qd", d * 4),
-                ("e", d * 6),
-                ("have_energy", i),
-                ("stored_energy", d),
-                ("rho", d),
-                ("K_max", d),
-                ("S_max", d),
-                ("observer_energy", d),
-                ("passivity_damping", d),
-                ("iterations", i),
+                *((f, i) for f in OUTPUT_INTS),
                 ("rejected", ll),
                 ("errors", ll),
-                ("anchor", d * 7),
+                *((f, d if f in OUTPUT_SCALARS else d * n) for f, n in self.output_doubles()),
             ],
         )
         self.Kin = _struct("Kin", [("p", d * 3), ("Q", d * 4), ("J", (d * nq) * 6), ("M", (d * nq) * nq), ("g", d * nq)])
@@ -178,6 +156,14 @@ class ExportedLibrary:
         self.stored_energy = self._fn("stored_energy", ctypes.c_int, [vp, ctypes.c_double, vp])
         self.default_params_fn = self._fn("default_params", None, [vp])
         self.phase_count = int(self._fn("phase_count", ctypes.c_int, [])())
+
+    def output_doubles(self) -> list[tuple[str, int]]:
+        """The output struct's doubles (contiguous, in order) and their lengths."""
+        nq, mm = self.nq, self.max_m
+        return [("t", 1), ("tau", nq), ("tau_total", nq), ("u", 6), ("p", 3), ("Q", 4), ("twist", 6), ("sigma", mm),
+                ("psi", 1), ("position_error", 1), ("angle_error", 1), ("torque_demand", 1), ("stored_energy", 1),
+                ("pd", 3), ("Qd", 4), ("e", 6), ("rho", 1), ("K_max", 1), ("S_max", 1), ("observer_energy", 1),
+                ("passivity_damping", 1), ("anchor", 7)]  # fmt: skip
 
     def _fn(self, what: str, restype: Any, argtypes: list[Any]) -> Any:
         fn = getattr(self.dll, f"{self.name}_{what}")
@@ -242,6 +228,16 @@ class CContext:
         )
         self.p, self.Q, self.J, self.M, self.g = view(i.p), view(i.Q), view(i.J), view(i.M), view(i.g)
         self.tau, self.tau_total, self.u = view(o.tau), view(o.tau_total), view(o.u)
+        n_doubles = sum(n for _, n in lib.output_doubles())
+        start = type(o).t.offset
+        #: every double of the output, t to anchor (one copy reads them all); offsets in :attr:`offsets`
+        self.doubles = np.frombuffer(o, dtype=np.float64, count=n_doubles, offset=start)
+        self.ints = np.frombuffer(o, dtype=np.intc, count=len(OUTPUT_INTS))  #: status ... iterations
+        self.offsets: dict[str, int] = {}
+        at = 0
+        for f, n in lib.output_doubles():
+            self.offsets[f] = at
+            at += n
         self.out_p, self.out_Q, self.twist, self.sigma = view(o.p), view(o.Q), view(o.twist), view(o.sigma)
         self._anchor = (ctypes.c_double * 7)()
         self._energy = ctypes.c_double(0.0)

@@ -34,6 +34,7 @@ static int gac_small_step(const double* step, const double* s) {
 static int gac_chol_solve(int n, double a[GAC_M][GAC_M], const double* b, double* x) {
   double ell[GAC_M][GAC_M], y[GAC_M], scale = 0.0, floor_, v, acc;
   int i, j, k;
+  if (n < 1 || n > GAC_M) return 0; /* never (1 <= n <= m); tells compilers the bounds */
   for (i = 0; i < n; ++i) if (fabs(a[i][i]) > scale) scale = fabs(a[i][i]);
   floor_ = scale > 0 ? 1e-12 * scale : 1e-300;
   for (j = 0; j < n; ++j) {
@@ -88,6 +89,7 @@ static int gac_newton_direction(const double* g, const double* hm, const int* fr
 static double gac_min_eig(int n, double a[GAC_M][GAC_M], double* v) {
   double A[GAC_M][GAC_M], V[GAC_M][GAC_M], off, diag, theta, t, c, sn, x, y;
   int i, j, p, q, k, sweep, imin = 0;
+  if (n < 1 || n > GAC_M) return 0.0; /* never (1 <= n <= m); tells compilers the bounds */
   for (i = 0; i < n; ++i) for (j = 0; j < n; ++j) { A[i][j] = a[i][j]; V[i][j] = i == j ? 1.0 : 0.0; }
   for (sweep = 0; sweep < 50; ++sweep) {
     off = 0.0; diag = 0.0;

@@ -114,29 +114,30 @@ typedef struct {
   int flags;                  /* GACX_FLAG_* bits */
   int phase;                  /* index of the phase this cycle ran in */
   int switched;               /* 1: this cycle began that phase (its anchor is the pose of this cycle) */
+  int have_pose;              /* 1: p, Q, twist hold the pose and twist the cycle used */
+  int have_nearest;           /* 1: sigma, psi, errors, pd, Qd and e hold this cycle's nearest pose (11) */
+  int have_energy;            /* 1: stored_energy is defined (the paper's barrier is not outside the tube) */
+  int iterations;             /* Newton iterations of this cycle's solve */
+  long long rejected;         /* samples the measurement guard has rejected since gacx_init */
+  long long errors;           /* numerical failures inside the law since gacx_init (a safe stop each) */
+  /* (the doubles are contiguous, from t to anchor: a binding may copy them in one go) */
   double t;                   /* input.t */
   double tau[GACX_NQ];        /* THE joint torque to command, Nm, gravity EXCLUDED: J^T uT - Dq qdot
                                  (+ the safety layer's damping); tau + g(q) is within the torque limits */
   double tau_total[GACX_NQ];  /* tau + g(q): the whole torque, for an arm that does not add gravity */
-  double torque_demand;       /* max_i |tau_total_i| / tau_limit_i of what the law asked for, before limits */
   double u[6];                /* the task wrench uT [f; m], world, at the tool (N, Nm) */
-  int have_pose;              /* 1: p, Q, twist hold the pose and twist the cycle used */
   double p[3], Q[4], twist[6];
-  int have_nearest;           /* 1: sigma, psi, errors, pd, Qd and e hold this cycle's nearest pose (11) */
   double sigma[GACX_MAX_M];   /* sigma* (the phase's first m entries; the previous sigma* when the solve failed) */
   double psi;                 /* psi* (6): 0 on the task, 1 on the tube's boundary */
   double position_error;      /* |p - pd(sigma*)|, m */
   double angle_error;         /* angle between Q and Qd(sigma*), rad */
-  double pd[3], Qd[4], e[6];  /* xd(sigma*) and e* = [p - pd; JQd^T (Q - Qd)] (33) */
-  int have_energy;            /* 1: stored_energy is defined (the paper's barrier is not outside the tube) */
+  double torque_demand;       /* max_i |tau_total_i| / tau_limit_i of what the law asked for, before limits */
   double stored_energy;       /* the controller's stored energy, J: the barrier V (Remark 3) or DC's bristles */
+  double pd[3], Qd[4], e[6];  /* xd(sigma*) and e* = [p - pd; JQd^T (Q - Qd)] (33) */
   double rho;                 /* sqrt(psi*) (safe GAC) */
   double K_max, S_max;        /* the barrier's stiffness and slope bounds of this cycle (safe GAC), J */
   double observer_energy;     /* the passivity observer's energy, J (<= 0.05; < 0: the loop generated energy) */
   double passivity_damping;   /* c of the passivity controller's -(c/T) M qdot this cycle */
-  int iterations;             /* Newton iterations of this cycle's solve */
-  long long rejected;         /* samples the measurement guard has rejected since gacx_init */
-  long long errors;           /* numerical failures inside the law since gacx_init (a safe stop each) */
   double anchor[7];           /* the anchor [p; Q] of the current phase */
 } gacx_output;
 

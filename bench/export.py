@@ -1,0 +1,285 @@
+"""The exported C library (``gac export``): the cost of one step, its bound, and whole runs against Python.
+
+Prints, in one run on this machine:
+
+1. **the C step**: median, p99 and maximum over 10^6 calls of ``NAME_step_q``
+   (kinematics, nearest pose, law, safety layer in C) and of ``NAME_step``
+   (the arm's kinematics given), timed call by call with ``clock_gettime``
+   inside a C harness that ``#include``s the exported ``NAME.c``; the calls
+   replay the states of a recorded Python run of the task (restarted at the
+   phase's start every time the recording ends), for gac (the safe law),
+   gac-paper, gc and dc. Also the time of one evaluation of the task's
+   packed function;
+2. **the Python binding**: the same per call through ctypes (writing q, qdot
+   and the wrenches into the input struct, one call, copying the torque out);
+3. **the iteration bound**: the evaluations of the task function one step
+   may make (``NAME_MAX_EVALUATIONS``), that many times the evaluation's
+   time (the worst case), and the most Newton iterations seen;
+4. **whole runs**: the real-time factor (simulated s per wall s) of a full run
+   (``simulate``, what ``gac simulate`` runs) with ``--backend c`` and with the
+   Python controller, best of ``--repeats`` alternating runs, and their ratio,
+   for GAC, GC and DC on cutting and GAC on folding.
+
+    python bench/export.py [--calls 1000000] [--repeats 3] [--json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+
+HARNESS = r"""
+#define _POSIX_C_SOURCE 199309L
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include "@NAME@.c"
+
+static double now_ns(void) {
+  struct timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return (double)ts.tv_sec * 1e9 + (double)ts.tv_nsec;
+}
+
+static int cmp(const void* a, const void* b) {
+  double x = *(const double*)a, y = *(const double*)b;
+  return x < y ? -1 : (x > y ? 1 : 0);
+}
+
+/* argv: states.bin rows calls controller safety use_q */
+int main(int argc, char** argv) {
+  FILE* f;
+  long rows, calls, k, r, i;
+  int controller, safety, use_q, max_it = 0;
+  double *data, *dt_ns, t0, t1;
+  const int W = 2 * @UP@_NQ + 12 + 7 + 6 * @UP@_NQ + @UP@_NQ * @UP@_NQ + @UP@_NQ; /* q qdot wext wcon p Q J M g */
+  @NAME@_params prm;
+  @NAME@_ctx* ctx = malloc(sizeof(@NAME@_ctx));
+  @NAME@_input in;
+  @NAME@_output out;
+  double anchor[7];
+  if (argc < 7) return 2;
+  rows = atol(argv[2]); calls = atol(argv[3]); controller = atoi(argv[4]); safety = atoi(argv[5]); use_q = atoi(argv[6]);
+  data = malloc(sizeof(double) * (size_t)(rows * W + 7));
+  dt_ns = malloc(sizeof(double) * (size_t)calls);
+  f = fopen(argv[1], "rb");
+  if (!f || fread(data, sizeof(double), (size_t)(rows * W + 7), f) != (size_t)(rows * W + 7)) return 3;
+  fclose(f);
+  memcpy(anchor, data + rows * W, sizeof anchor);
+  @NAME@_default_params(&prm);
+  prm.controller = controller;
+  prm.safety = safety;
+  memset(&in, 0, sizeof in);
+  for (k = 0, r = rows; k < calls; ++k, ++r) {
+    const double* row;
+    if (r == rows) { /* the recording starts again: a fresh controller at the task's start (not timed) */
+      @NAME@_init(ctx, &prm);
+      @NAME@_start_phase(ctx, 0, anchor);
+      r = 0;
+    }
+    row = data + r * W;
+    memcpy(in.q, row, sizeof in.q); row += @UP@_NQ;
+    memcpy(in.qdot, row, sizeof in.qdot); row += @UP@_NQ;
+    memcpy(in.wrench_ext, row, sizeof in.wrench_ext); row += 6;
+    memcpy(in.wrench_contact, row, sizeof in.wrench_contact); row += 6;
+    memcpy(in.p, row, sizeof in.p); row += 3;
+    memcpy(in.Q, row, sizeof in.Q); row += 4;
+    memcpy(in.J, row, sizeof in.J); row += 6 * @UP@_NQ;
+    memcpy(in.M, row, sizeof in.M); row += @UP@_NQ * @UP@_NQ;
+    memcpy(in.g, row, sizeof in.g);
+    t0 = now_ns();
+    if (use_q) @NAME@_step_q(ctx, &in, &out);
+    else @NAME@_step(ctx, &in, &out);
+    t1 = now_ns();
+    dt_ns[k] = t1 - t0;
+    if (out.iterations > max_it) max_it = out.iterations;
+  }
+  qsort(dt_ns, (size_t)calls, sizeof(double), cmp);
+  {
+    double z[@UP@_Z_SIZE], o[@UP@_OUT_SIZE], w[@UP@_SZ_W], s = 0.0;
+    long long iw[@UP@_SZ_IW];
+    const long n = 200000;
+    for (i = 0; i < @UP@_Z_SIZE; ++i) z[i] = 0.01 * (double)i;
+    for (i = 0; i < 7; ++i) z[@NAME@_phases[0].m + 7 + i] = anchor[i];
+    t0 = now_ns();
+    for (i = 0; i < n; ++i) { z[0] += 1e-9; @NAME@_phases[0].eval(z, o, iw, w); s += o[0]; }
+    t1 = now_ns();
+    printf("{\"median_ns\": %.1f, \"p99_ns\": %.1f, \"max_ns\": %.1f, \"max_iterations\": %d, "
+           "\"eval_ns\": %.2f, \"check\": %g}\n",
+           dt_ns[calls / 2], dt_ns[(long)(0.99 * (double)calls)], dt_ns[calls - 1], max_it, (t1 - t0) / (double)n, s);
+  }
+  free(data); free(dt_ns); free(ctx);
+  return 0;
+}
+"""
+
+
+def record(task_name: str, controller: str, duration: float | None) -> tuple[np.ndarray, np.ndarray]:
+    """(rows of q, qdot, wext, wcon, p, Q, J, M, g; the first anchor) of a Python run of the task."""
+    from gac_cli.export.record import StateRecorder
+    from gac_cli.robot.model import RobotModel
+    from gac_cli.sim.run import simulate
+    from gac_cli.task.model import load_task
+    from gac_cli.taskfile.library import resolve_task
+
+    task = load_task(resolve_task(task_name))
+    rec = StateRecorder()
+    simulate(task, controller, duration=duration, hooks=[rec])
+    st = rec.states()
+    robot = RobotModel.load(task.spec.robot.model, task.tool)
+    rows = []
+    for k in range(len(st)):
+        pose, J = robot.kinematics(st.q[k])
+        rows.append(np.concatenate((st.q[k], st.qdot[k], st.wrench_ext[k], st.wrench_contact[k], pose.p, pose.Q,
+                                    J.ravel(), robot.mass_matrix(st.q[k]).ravel(), robot.gravity(st.q[k]))))  # fmt: skip
+    return np.array(rows), st.anchors[0]
+
+
+def c_step_times(task_name: str, sources, rows: np.ndarray, anchor: np.ndarray, calls: int) -> dict:
+    """Per controller and entry point: the harness's timing of ``calls`` steps."""
+    cc = shutil.which(os.environ.get("CC", "cc")) or "cc"
+    name = sources.name
+    out: dict = {}
+    with tempfile.TemporaryDirectory(prefix="gac-bench-export-") as tmp:
+        d = Path(tmp)
+        for fname, text in sources.files.items():
+            (d / fname).write_text(text)
+        (d / "harness.c").write_text(HARNESS.replace("@NAME@", name).replace("@UP@", name.upper()))
+        exe = d / "harness"
+        subprocess.run([cc, "-std=c99", "-O2", "-I", str(d), str(d / "harness.c"), "-o", str(exe), "-lm"], check=True)
+        blob = d / "states.bin"
+        np.concatenate((rows.ravel(), anchor)).astype("<f8").tofile(blob)
+        for label, controller, safety in (("gac", 0, -1), ("gac-paper", 0, 0), ("gc", 1, -1), ("dc", 2, -1)):
+            for use_q in (1, 0):
+                args = [str(exe), str(blob), str(len(rows)), str(calls), str(controller), str(safety), str(use_q)]
+                res = subprocess.run(args, check=True, capture_output=True, text=True)
+                out[f"{label} {'step_q' if use_q else 'step'}"] = json.loads(res.stdout)
+    return out
+
+
+def binding_times(lib, states_rows: np.ndarray, anchor: np.ndarray, calls: int, nq: int) -> dict:
+    """Per call through ctypes: write q, qdot and the wrenches, call step_q, copy tau_total out."""
+    ctx = lib.context(lib.params("gac"))
+    q, qd, we, wc = ctx.q, ctx.qdot, ctx.wrench_ext, ctx.wrench_contact
+    step, tau = ctx.step_q, ctx.tau_total
+    rows = [(r[:nq].copy(), r[nq : 2 * nq].copy(), r[2 * nq : 2 * nq + 6].copy(), r[2 * nq + 6 : 2 * nq + 12].copy())
+            for r in states_rows]  # fmt: skip
+    times = np.empty(calls)
+    clock = time.perf_counter_ns
+    n = len(rows)
+    for k in range(calls):
+        if k % n == 0:
+            ctx = lib.context(lib.params("gac"))
+            ctx.start_phase(0, anchor)
+            q, qd, we, wc = ctx.q, ctx.qdot, ctx.wrench_ext, ctx.wrench_contact
+            step, tau = ctx.step_q, ctx.tau_total
+        a, b, c, e = rows[k % n]
+        t0 = clock()
+        q[:] = a
+        qd[:] = b
+        we[:] = c
+        wc[:] = e
+        step()
+        tau.copy()
+        times[k] = clock() - t0
+    times.sort()
+    return {"median_ns": float(times[calls // 2]), "p99_ns": float(times[int(0.99 * calls)]), "max_ns": float(times[-1])}
+
+
+def whole_runs(repeats: int) -> list[dict]:
+    """RTF of full runs (subject 0), C backend against Python, best of ``repeats`` alternating runs."""
+    from gac_cli.export.controller import make_backend_controller
+    from gac_cli.sim.run import simulate
+    from gac_cli.task.model import load_task
+    from gac_cli.taskfile.library import resolve_task
+
+    results = []
+    for task_name, controller in (("cutting", "gac"), ("cutting", "gc"), ("cutting", "dc"), ("folding", "gac")):
+        task = load_task(resolve_task(task_name))
+        make_backend_controller(task, controller, "c")  # generate and compile before timing
+        simulate(task, controller, duration=0.2)  # compile the Python evaluators
+        best = {"python": None, "c": None}
+        sim_s = {}
+        for _ in range(repeats):
+            for backend in ("python", "c"):
+                ctrl = make_backend_controller(task, controller, backend)
+                t0 = time.perf_counter()
+                res = simulate(task, ctrl)
+                wall = time.perf_counter() - t0
+                sim_s[backend] = len(res.log) * res.log.dt
+                if best[backend] is None or wall < best[backend]:
+                    best[backend] = wall
+        rtf = {b: sim_s[b] / best[b] for b in best}
+        results.append({
+            "task": task_name, "controller": controller, "simulated_s": sim_s,
+            "wall_s": best, "rtf": rtf, "ratio_c_over_python": rtf["c"] / rtf["python"],
+        })  # fmt: skip
+    return results
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--task", default="cutting", help="task of the step timings (default cutting)")
+    ap.add_argument("--calls", type=int, default=1_000_000)
+    ap.add_argument("--binding-calls", type=int, default=1_000_000)
+    ap.add_argument("--repeats", type=int, default=3, help="alternating repeats of each whole run")
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args()
+    from gac_cli.export import binding
+    from gac_cli.export.generate import generate
+    from gac_cli.task.model import load_task
+    from gac_cli.taskfile.library import resolve_task
+
+    task = load_task(resolve_task(args.task))
+    sources = generate(task, with_kinematics=True)
+    lib = binding.load(sources)
+    rows, anchor = record(args.task, "gac", None)
+    report: dict = {"task": args.task, "recorded_cycles": len(rows), "calls": args.calls}
+    report["c_step"] = c_step_times(args.task, sources, rows, anchor, args.calls)
+    report["binding"] = binding_times(lib, rows, anchor, args.binding_calls, sources.nq)
+    ev = report["c_step"]["gac step_q"]["eval_ns"]
+    report["bound"] = {
+        "max_evaluations_per_step": sources.max_evaluations,
+        "max_newton_iterations": sources.max_iterations,
+        "eval_ns": ev,
+        "worst_case_us": sources.max_evaluations * ev / 1000.0,
+        "max_iterations_seen": max(v["max_iterations"] for v in report["c_step"].values()),
+    }
+    report["whole_runs"] = whole_runs(args.repeats)
+    if args.json:
+        print(json.dumps(report, indent=2))
+        return
+    print(f"C step ({args.task}, {args.calls} calls replaying a recorded {len(rows)}-cycle GAC run), us:")
+    print(f"  {'':18s} {'median':>8s} {'p99':>8s} {'max':>8s}")
+    for k, v in report["c_step"].items():
+        print(f"  {k:18s} {v['median_ns'] / 1e3:8.3f} {v['p99_ns'] / 1e3:8.3f} {v['max_ns'] / 1e3:8.2f}")
+    b = report["binding"]
+    print(f"Python binding (gac step_q, write q/qdot/wrenches + call + copy tau), us: median {b['median_ns'] / 1e3:.3f}, "
+          f"p99 {b['p99_ns'] / 1e3:.3f}, max {b['max_ns'] / 1e3:.1f}")  # fmt: skip
+    bd = report["bound"]
+    print(f"iteration bound: {bd['max_evaluations_per_step']} evaluations of the task function per step "
+          f"({bd['max_newton_iterations']} Newton iterations x (4 x 40 backtracks + 1) + 2); one evaluation "
+          f"{bd['eval_ns']:.0f} ns -> worst case {bd['worst_case_us']:.0f} us; most iterations seen "
+          f"{bd['max_iterations_seen']}")  # fmt: skip
+    print("whole runs (subject 0, full task), real-time factor, best of", args.repeats)
+    for r in report["whole_runs"]:
+        print(f"  {r['task']:8s} {r['controller']:4s} python {r['rtf']['python']:6.1f}x  c {r['rtf']['c']:6.1f}x  "
+              f"ratio {r['ratio_c_over_python']:.2f}  (simulated {r['simulated_s']['c']:.2f} s)")  # fmt: skip
+    sys.stdout.flush()
+
+
+if __name__ == "__main__":
+    main()

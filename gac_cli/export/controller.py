@@ -1,0 +1,299 @@
+"""The exported C library behind the Controller interface: ``simulate`` runs the code that will run on the arm.
+
+:class:`CController` is a :class:`~gac_cli.controllers.base.Controller` whose
+:meth:`~CController.command` is one call of the library's ``NAME_step_q``
+(kinematics, nearest pose, law, safety layer, torque limits: all in C), so a
+closed-loop run certifies the exported code (``gac simulate --backend c``).
+
+Phase switches happen inside the library, as they would on the arm. The run
+still decides them too (:class:`~gac_cli.sim.run.GuidedRun` calls
+:meth:`~CController.start_phase` at the end of the cycle in which the
+condition held); the library switches at the start of the next cycle from
+that cycle's input. The controller checks that both agree and counts a
+disagreement in :attr:`switch_mismatches` (and :attr:`errors`), forcing the
+run's phase (it never raises on the control path). For a contact switch it
+hands the library the wrench of the watched environment object at the tool
+pose the library computes (the simulated contact sensor; ``contacts``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from gac_cli.controllers.dissipative import DCParameters
+from gac_cli.controllers.base import FRI_DELAY_CYCLES, FRI_PERIOD_S, Controller, CycleInfo, FRIState
+from gac_cli.errors import GacError
+from gac_cli.export.binding import ExportedLibrary
+from gac_cli.pose import Pose
+from gac_cli.robot.model import RobotModel
+from gac_cli.task.model import PhaseModel, TaskModel
+from gac_cli.taskfile.schema import ContactSwitch
+from gac_cli.typing import Array
+
+_NAN3, _NAN4 = np.full(3, math.nan), np.full(4, math.nan)
+#: where a controller's cycle runs: gac_cli.controllers (Python) or the task's exported C library
+BACKENDS = ("python", "c")
+
+
+class CController(Controller):
+    """A controller (``gac``, ``gac-paper``, ``gc`` or ``dc``) run by an exported library with kinematics.
+
+    Args:
+        library: the loaded library of ``model`` (:func:`gac_cli.export.binding.load`,
+            exported ``with_kinematics``).
+        robot: the controller's robot model (its limits; the library has its own chain).
+        model: the task the library was exported from (its phases, in order).
+        controller: which law, as for :func:`~gac_cli.controllers.make_controller`.
+        safety, delay_cycles, dt: as for :class:`~gac_cli.controllers.base.Controller`.
+        contacts: environment objects by name (``sim.environment.objects_from_spec``):
+            the sensor of a phase's contact switch. Without the watched object the
+            library sees no contact wrench and only the run's switch acts.
+    """
+
+    def __init__(
+        self,
+        library: ExportedLibrary,
+        robot: RobotModel,
+        model: TaskModel,
+        controller: str = "gac",
+        *,
+        safety: bool | None = None,
+        delay_cycles: int = FRI_DELAY_CYCLES,
+        dt: float = FRI_PERIOD_S,
+        contacts: Mapping[str, Any] | None = None,
+    ):
+        super().__init__(robot, None, safety=safety, delay_cycles=delay_cycles, dt=dt)
+        if not library.with_kinematics or library.step_q is None:
+            raise GacError(f"library '{library.name}' was exported without kinematics: CController needs step_q")
+        if library.phase_count != len(model.phases):
+            raise GacError(f"library '{library.name}' has {library.phase_count} phases, task '{model.name}' {len(model.phases)}")
+        self.name = controller
+        self.library = library
+        self.model = model
+        self.context = library.context(library.params(controller, safety=safety, delay_cycles=delay_cycles, dt=dt))
+        self._watch: list[Any] = []  # per phase: the object its contact switch watches, or None
+        for ph in model.phases:
+            sw = ph.spec.switch
+            self._watch.append(contacts.get(sw.object) if isinstance(sw, ContactSwitch) and contacts else None)
+        self._c_phase = -1  # the library's phase
+        self._cycles = 0  # cycles run in it
+        self._run_phase = -1  # the run's phase
+        self._run_anchor = np.zeros(7)
+        self._expected: int | None = None  # the phase the library must enter at its next step
+        self.switch_mismatches = 0  #: cycles where the library's phase switch disagreed with the run's
+        self._energy = 0.0
+        self._c_errors = 0
+        ctx = self.context
+        self._step = ctx.step_q
+        self._in, self._out = ctx.input, ctx.output
+        self._q, self._qdot, self._wext, self._wcon = ctx.q, ctx.qdot, ctx.wrench_ext, ctx.wrench_contact
+        self._ints, self._doubles, self._offsets = ctx.ints, ctx.doubles, ctx.offsets
+        self._m = [ph.m for ph in model.phases]
+
+    # ----------------------------------------------------------------- phases
+
+    def start_phase(self, phase: PhaseModel, anchor: Array, sigma0: Array | None = None) -> None:
+        """The run begins ``phase`` at ``anchor``: the library's own switch must agree (next step), or it is forced."""
+        if sigma0 is not None:
+            raise GacError("the exported library starts every phase at its initial sigma (sigma0 cannot be set)")
+        index = next((i for i, p in enumerate(self.model.phases) if p is phase), None)
+        if index is None:
+            raise GacError(f"phase '{phase.name}' is not a phase of the library's task '{self.model.name}'")
+        self.phase = phase
+        self._run_phase, self._run_anchor = index, np.asarray(anchor, float).copy()
+        if index == self._c_phase + 1 and self._cycles > 0 and self._c_phase >= 0:
+            self._expected = index  # the library switches by itself at its next step
+            return
+        self._force(index, self._run_anchor)
+
+    def set_dc_parameters(self, dc: DCParameters) -> None:
+        """Give the library's DC law these parameters (a fresh context: call before the run)."""
+        params = self.context.params
+        for name in ("sigma0_t", "sigma0_r", "sigma1_t", "sigma1_r", "sigma2_t", "sigma2_r", "fc", "tau_c",
+                     "theta", "d_tr_t", "d_tr_r", "d_min_t", "d_min_r"):  # fmt: skip
+            setattr(params.dc, name, float(getattr(dc, name)))
+        self.context = self.library.context(params)
+        ctx = self.context
+        self._step = ctx.step_q
+        self._in, self._out = ctx.input, ctx.output
+        self._q, self._qdot, self._wext, self._wcon = ctx.q, ctx.qdot, ctx.wrench_ext, ctx.wrench_contact
+        self._ints, self._doubles, self._offsets = ctx.ints, ctx.doubles, ctx.offsets
+        self._c_phase, self._cycles, self._expected = -1, 0, None
+
+    def _force(self, index: int, anchor: Array) -> None:
+        status = self.context.start_phase(index, anchor)
+        if status != 0:
+            raise GacError(f"{self.library.name}_start_phase({index}) failed (status {status}): anchor {anchor.tolist()}")
+        self._c_phase, self._cycles, self._expected = index, 0, None
+
+    # ------------------------------------------------------------------ cycle
+
+    def command(self, state: FRIState) -> Array:
+        """One call of the library's step (kinematics in C); never raises. Returns the torque with gravity.
+
+        The output is read in two copies (its ints, its doubles) and the
+        :class:`CycleInfo` is built from views of them: about 2 us of Python
+        around the 1 us step (bench/export.py), a fifth of what reading each
+        field through ctypes cost.
+        """
+        self._flags = 0
+        self._in.t = state.t
+        self._q[:] = state.q
+        self._qdot[:] = state.qdot
+        self._wext[:] = state.wrench_ext
+        watched = self._watch[self._c_phase] if self._c_phase >= 0 else None
+        if watched is not None:
+            self._wcon[:] = self._contact(watched, state)
+        self._step()
+        status, flags, phase, _, have_pose, nearest, have_energy, _ = self._ints.tolist()
+        if phase != self._c_phase or self._expected is not None:
+            self._check_switch(phase)
+        self._cycles += 1
+        out = self._out
+        self._c_errors = int(out.errors)
+        self.errors = self._c_errors + self.switch_mismatches
+        self.guard.rejected = int(out.rejected)
+        raw = self._doubles.copy()
+        o = self._offsets
+        psi, pe, ang, demand, energy = raw[o["psi"] : o["psi"] + 5].tolist()
+        nan = math.nan
+        p, Q = (raw[o["p"] : o["p"] + 3], raw[o["Q"] : o["Q"] + 4]) if have_pose else (_NAN3.copy(), _NAN4.copy())
+        self.info = CycleInfo(
+            Pose(p, Q),
+            raw[o["twist"] : o["twist"] + 6],
+            raw[o["sigma"] : o["sigma"] + self._m[self._c_phase]],
+            psi if nearest else nan,
+            pe if nearest else nan,
+            ang if nearest else nan,
+            raw[o["u"] : o["u"] + 6],
+            flags,
+            demand,
+        )
+        self._energy = energy if have_energy else nan
+        return raw[o["tau_total"] : o["tau_total"] + self.library.nq]
+
+    def _contact(self, obj: Any, state: FRIState) -> Array:
+        """The watched object's wrench at the tool pose and twist the library computes from the measured q."""
+        kin = self.context.kinematics(state.q) if np.isfinite(state.q).all() else None
+        if kin is None:
+            return np.zeros(6)
+        p, Q, J, _, _ = kin
+        v = J @ np.asarray(state.qdot, float) if np.isfinite(state.qdot).all() else np.zeros(6)
+        return np.asarray(obj.wrench(Pose(p, Q), v), float)
+
+    def _check_switch(self, got: int) -> None:
+        """After a step: the library's phase against the run's (the library switched, or should have)."""
+        want = self._expected if self._expected is not None else self._c_phase
+        self._expected = None
+        if got == self._c_phase + 1 and got == want:  # the library switched with the run
+            self._c_phase, self._cycles = got, 0
+            return
+        if got == want:
+            return
+        self.switch_mismatches += 1
+        self.last_error = f"the library is in phase {got}, the run in phase {want}: the run's phase is forced"
+        try:
+            self._force(self._run_phase, self._run_anchor)
+        except GacError as exc:  # never raise on the control path
+            self.last_error += f" ({exc})"
+
+    def task_wrench(self, pose: Pose, velocity: Array, nearest: Any) -> Array:  # pragma: no cover - not used
+        """Not used: the whole cycle runs in the library."""
+        raise NotImplementedError("CController runs the whole cycle in C")
+
+    # ----------------------------------------------------------------- energy
+
+    def potential_energy(self, psi: float | None = None) -> float:
+        """The library's stored energy (J): its last cycle's, or its last barrier at ``psi`` (NaN: undefined)."""
+        if psi is None:
+            return self._energy
+        return self.context.stored_energy(psi)
+
+
+
+
+
+_sources: dict[tuple[int, str | None], tuple[Any, Any]] = {}  # (id(task), solver) -> (weakref to the task, sources)
+
+
+def library_for(model: TaskModel, solver: str | None = None) -> ExportedLibrary:
+    """The loaded library (with kinematics) of ``model``, generated and compiled once per task object and process."""
+    import weakref
+
+    from gac_cli.export.binding import load
+    from gac_cli.export.generate import generate
+
+    key = (id(model), solver)
+    hit = _sources.get(key)
+    if hit is None or hit[0]() is not model:
+        hit = _sources[key] = (weakref.ref(model), generate(model, with_kinematics=True, solver=solver))
+    return load(hit[1])
+
+
+def make_c_controller(
+    model: TaskModel,
+    controller: str,
+    robot: RobotModel | None = None,
+    *,
+    solver: str | None = None,
+    safety: bool | None = None,
+    delay_cycles: int = FRI_DELAY_CYCLES,
+    contacts: Mapping[str, Any] | None = None,
+    dc: DCParameters | None = None,
+) -> CController:
+    """A :class:`CController` of ``model``'s exported library for the controller name (``gac``, ``gac-paper``, ``gc``, ``dc``).
+
+    ``contacts``: the environment objects by name (the contact sensor of a contact
+    switch; a run's world, when it is not the model); None builds them from
+    ``model``'s own environment. ``dc``: the DC law's parameters (None: the paper's).
+    """
+    from gac_cli.controllers import CONTROLLERS
+    from gac_cli.errors import lookup
+
+    key = controller.lower()
+    lookup(CONTROLLERS, "controller", key)  # UnknownNameError listing the valid names
+    if robot is None:
+        robot = RobotModel.load(model.spec.robot.model, model.tool)
+    if contacts is None:
+        from gac_cli.sim.environment import objects_from_spec
+
+        contacts = {o.name: o for o in objects_from_spec(model.spec.environment)}
+    ctrl = CController(
+        library_for(model, solver), robot, model, key, safety=safety, delay_cycles=delay_cycles, contacts=contacts
+    )
+    if dc is not None:
+        ctrl.set_dc_parameters(dc)
+    return ctrl
+
+
+def make_backend_controller(
+    model: TaskModel,
+    controller: str,
+    backend: str = "python",
+    robot: RobotModel | None = None,
+    *,
+    solver: str | None = None,
+    contacts: Mapping[str, Any] | None = None,
+    dc: DCParameters | None = None,
+) -> Controller:
+    """The controller ``controller`` of ``model`` on a backend: ``python`` (gac_cli.controllers) or ``c`` (the export).
+
+    Raises UnknownNameError for another backend or controller name.
+    """
+    from gac_cli.controllers import DCController, make_controller
+    from gac_cli.errors import UnknownNameError
+
+    if backend not in BACKENDS:
+        raise UnknownNameError("backend", backend, BACKENDS)
+    if robot is None:
+        robot = RobotModel.load(model.spec.robot.model, model.tool)
+    if backend == "c":
+        return make_c_controller(model, controller, robot, solver=solver, contacts=contacts, dc=dc)
+    if dc is not None and controller.lower() == "dc":
+        return DCController(robot, solver, dc)
+    return make_controller(controller, robot, solver)
+__all__ = ["BACKENDS", "CController", "library_for", "make_backend_controller", "make_c_controller"]

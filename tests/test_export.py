@@ -1,0 +1,430 @@
+"""``gac export``: the C library of a task against the Python controllers it was exported from (docs/export.md).
+
+The reference is the Python controller itself (gac_cli.controllers), driven
+with the same recorded states: a run of ``simulate`` records what the
+controller read each cycle (:class:`~gac_cli.export.record.StateRecorder`),
+then a fresh Python controller and the C library are stepped in lockstep
+through those states, phase switches included (the library switches by
+itself; the Python controller is switched where the run switched). Torques,
+flags, psi*, sigma*, the stored energy and the phase must agree to 1e-9
+relative. Long cases (every library task, closed-loop metrics, the CMake
+build) are marked slow; each library is compiled once (cached on disk).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import re
+import shutil
+import subprocess
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import numpy as np
+import pytest
+from helpers import TASK_FILES, library_task, run_gac
+
+from gac_cli.controllers import FRIState, make_controller
+from gac_cli.export import binding
+from gac_cli.export.controller import make_c_controller
+from gac_cli.export.generate import default_library_name, generate, max_evaluations
+from gac_cli.export.record import RecordedStates, StateRecorder
+from gac_cli.robot.model import RobotModel
+from gac_cli.sim.run import simulate
+
+_LIBS: dict[tuple[str, bool], binding.ExportedLibrary] = {}
+_RUNS: dict[tuple[str, str, float], RecordedStates] = {}
+ALL_TASKS = [p.stem for p in TASK_FILES]
+CONTROLLERS = ["gac", "gac-paper", "gc", "dc"]
+#: long enough to include every phase switch of the library tasks (folding switches at ~5.9 s)
+DURATION = {"folding": 6.5}
+
+
+def exported(task: str, with_kinematics: bool = True) -> binding.ExportedLibrary:
+    """The task's library, generated and compiled once per session (the compiled file is cached on disk)."""
+    key = (task, with_kinematics)
+    if key not in _LIBS:
+        _LIBS[key] = binding.load(generate(library_task(task), with_kinematics=with_kinematics))
+    return _LIBS[key]
+
+
+def recorded(task: str, controller: str, duration: float) -> RecordedStates:
+    """A Python run's controller inputs and outputs, once per session."""
+    key = (task, controller, duration)
+    if key not in _RUNS:
+        rec = StateRecorder()
+        simulate(library_task(task), controller, duration=duration, hooks=[rec])
+        _RUNS[key] = rec.states()
+    return _RUNS[key]
+
+
+class Agreement(NamedTuple):
+    """How far the C library is from the Python controller over a replay (relative to each signal's scale)."""
+
+    tau: float  #: max |tau_C - tau_Py| / max |tau_Py|
+    psi: float  #: max |psi_C - psi_Py| / (1 + |psi_Py|)
+    sigma: float
+    energy: float  #: stored energy, relative to max(1e-3 J, its scale)
+    flags_differ: int  #: cycles whose flags differ
+    phases_differ: int  #: cycles in another phase
+    run_tau: float  #: the fresh Python controller against the recorded run (must be 0: the replay is faithful)
+    cycles: int
+    max_iterations: int
+
+
+def replay(task_name: str, controller: str, states: RecordedStates, *, kinematics_in_c: bool = True) -> Agreement:
+    """Step a fresh Python controller and the C library through ``states`` in lockstep (see the module docstring)."""
+    task = library_task(task_name)
+    robot = RobotModel.load(task.spec.robot.model, task.tool)
+    py = make_controller(controller, robot)
+    lib = exported(task_name, with_kinematics=True)
+    ctx = lib.context(lib.params(controller))
+    assert ctx.start_phase(0, states.anchors[0]) == 0
+    py.start_phase(task.phases[0], states.anchors[0])
+    rng = np.random.default_rng(7)
+    d_tau = d_psi = d_sig = d_en = run_tau = 0.0
+    tau_scale = max(1.0, float(np.max(np.abs(states.tau))))
+    flags_differ = phases_differ = 0
+    max_it = 0
+    phase = 0
+    for k in range(len(states)):
+        if states.phase[k] != phase:  # the run switched at the end of the previous cycle
+            phase = int(states.phase[k])
+            py.start_phase(task.phases[phase], states.anchors[phase])
+        st = FRIState(float(states.t[k]), states.q[k], states.qdot[k], states.wrench_ext[k])
+        tau_py = py.command(st)
+        ctx.input.t = st.t
+        ctx.q[:], ctx.qdot[:] = st.q, st.qdot
+        ctx.wrench_ext[:], ctx.wrench_contact[:] = st.wrench_ext, states.wrench_contact[k]
+        if kinematics_in_c:
+            ctx.step_q()
+        else:  # the robot's state from the Python model (pinocchio), as an arm's interface would give it
+            pose, J = robot.kinematics(st.q)
+            ctx.p[:], ctx.Q[:], ctx.J[:] = pose.p, pose.Q, J
+            ctx.M[:], ctx.g[:] = robot.mass_matrix(st.q), robot.gravity(st.q)
+            ctx.step()
+        out, info = ctx.output, py.info
+        assert info is not None
+        phases_differ += int(out.phase != phase)
+        flags_differ += int(out.flags != info.flags)
+        max_it = max(max_it, int(out.iterations))
+        d_tau = max(d_tau, float(np.max(np.abs(ctx.tau_total - tau_py))) / tau_scale)
+        run_tau = max(run_tau, float(np.max(np.abs(tau_py - states.tau[k]))))
+        assert bool(out.have_nearest) == math.isfinite(info.psi)
+        if out.have_nearest:
+            d_psi = max(d_psi, abs(out.psi - info.psi) / (1.0 + abs(info.psi)))
+            d_sig = max(d_sig, float(np.max(np.abs(ctx.sigma[: len(info.sigma)] - info.sigma))))
+        e_py = py.potential_energy()
+        e_c = out.stored_energy if out.have_energy else math.nan
+        assert math.isfinite(e_py) == math.isfinite(e_c)
+        if math.isfinite(e_py):
+            d_en = max(d_en, abs(e_c - e_py) / max(1e-3, abs(e_py)))
+        if k % 50 == 0:  # the potential at another psi (the passivity check's true psi*)
+            psi = float(rng.uniform(0.0, 1.5))
+            a, b = ctx.stored_energy(psi), py.potential_energy(psi)
+            assert math.isfinite(a) == math.isfinite(b)
+            if math.isfinite(b):
+                d_en = max(d_en, abs(a - b) / max(1e-3, abs(b)))
+    return Agreement(d_tau, d_psi, d_sig, d_en, flags_differ, phases_differ, run_tau, len(states), max_it)
+
+
+def assert_agrees(a: Agreement, tol: float = 1e-9) -> None:
+    assert a.run_tau == 0.0  # the fresh Python controller reproduces the recorded run bit for bit
+    assert a.phases_differ == 0 and a.flags_differ == 0, a
+    assert a.tau <= tol and a.psi <= tol and a.sigma <= tol and a.energy <= tol, a
+    assert a.max_iterations <= 30
+
+
+# --------------------------------------------------------------------------- agreement
+
+
+@pytest.mark.parametrize("controller", CONTROLLERS)
+def test_cutting_replay_agrees_with_python(controller):
+    a = replay("cutting", controller, recorded("cutting", controller, 1.5))
+    assert_agrees(a)
+    assert a.cycles == 1500
+
+
+@pytest.mark.parametrize("controller", ["gc", "gac"])
+def test_folding_replay_agrees_through_the_contact_switch(controller):
+    """Folding: the closed-form phase, the contact switch (inside the library) and the anchored fold phase."""
+    states = recorded("folding", controller, DURATION["folding"])
+    assert set(states.phase.tolist()) == {0, 1}  # the run switched
+    assert_agrees(replay("folding", controller, states))
+
+
+def test_replay_with_the_arms_kinematics_as_input():
+    """``NAME_step`` from pose, J, M, g given by the arm's interface (here pinocchio) instead of its own chain."""
+    assert_agrees(replay("cutting", "gac", recorded("cutting", "gac", 1.5), kinematics_in_c=False))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("controller", CONTROLLERS)
+@pytest.mark.parametrize("task", ALL_TASKS)
+def test_every_library_task_replay_agrees(task, controller):
+    states = recorded(task, controller, DURATION.get(task, 3.0))
+    a = replay(task, controller, states)
+    if controller == "dc":  # round-off sensitive (stick/slip), but one cycle at a time it is the same law
+        assert a.run_tau == 0.0 and a.phases_differ == 0 and a.tau <= 1e-9, a
+    else:
+        assert_agrees(a)
+
+
+def test_closed_loop_run_with_the_c_backend_equals_python():
+    """A whole cutting run (to completion) with the library in the loop: every metric to 1e-9 relative."""
+    from gac_cli.analysis.metrics import compute_metrics
+
+    task = library_task("cutting")
+    c = make_c_controller(task, "gac")
+    rc, rp = simulate(task, c), simulate(task, "gac")
+    assert rc.status == rp.status == "completed" and c.switch_mismatches == 0 and rc.controller_errors == 0
+    assert len(rc.log) == len(rp.log)
+    _metrics_equal(compute_metrics(rc).as_dict(), compute_metrics(rp).as_dict(), 1e-9)
+
+
+def _metrics_equal(a: dict[str, Any], b: dict[str, Any], tol: float, floor: float = 1e-12) -> None:
+    """Every metric to ``tol`` relative; ``floor`` absolute for metrics that are zero up to round-off.
+
+    (On tasks whose tube leaves the position free the position error is ~1e-17 m:
+    round-off, whose relative difference means nothing.)
+    """
+    for k, v in b.items():
+        if isinstance(v, (int, float)) and math.isfinite(v):
+            assert abs(a[k] - v) <= tol * abs(v) + floor, (k, a[k], v)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("controller", ["gac", "gac-paper", "gc"])
+@pytest.mark.parametrize("task", ALL_TASKS)
+def test_every_library_task_closed_loop_metrics_equal(task, controller):
+    from gac_cli.analysis.metrics import compute_metrics
+
+    model = library_task(task)
+    c = make_c_controller(model, controller)
+    rc, rp = simulate(model, c), simulate(model, controller)
+    assert rc.status == rp.status and rc.switch_times == rp.switch_times
+    assert c.switch_mismatches == 0 and rc.controller_errors == rp.controller_errors
+    _metrics_equal(compute_metrics(rc).as_dict(), compute_metrics(rp).as_dict(), 1e-9)
+
+
+# --------------------------------------------------------------------------- the C API on bad input
+
+
+def _finite_output(lib: binding.ExportedLibrary, out: Any) -> bool:
+    for name, ctype in lib.Output._fields_:
+        v = getattr(out, name)
+        vals = list(v) if hasattr(ctype, "_length_") else [v]
+        if not all(math.isfinite(float(x)) for x in vals):
+            return False
+    return True
+
+
+@pytest.mark.parametrize("controller", CONTROLLERS)
+def test_fuzz_never_nan_always_a_status(controller):
+    """NaN, inf, huge and non-unit inputs in every field, mixed with plausible samples: finite output, a status, limits kept."""
+    task = library_task("folding")
+    lib = exported("folding")
+    robot = RobotModel.load(task.spec.robot.model, task.tool)
+    rng = np.random.default_rng({"gac": 1, "gac-paper": 2, "gc": 3, "dc": 4}[controller])
+    q0 = np.radians(task.spec.robot.q0_deg)
+    x0 = robot.fk(q0)
+    bad = [math.nan, math.inf, -math.inf, 1e308, -1e308, 1e30, 0.0]
+    statuses = set()
+    for trial in range(6):
+        ctx = lib.context(lib.params(controller, safety=[None, True, False][trial % 3]))
+        assert ctx.start_phase(0, np.concatenate((x0.p, x0.Q))) == 0
+        q, qdot = q0.copy(), np.zeros(7)
+        for k in range(600):
+            q = q + 1e-3 * qdot
+            qdot = np.clip(qdot + rng.normal(0, 0.5, 7), -1, 1)
+            ctx.input.t = k * 1e-3
+            ctx.q[:], ctx.qdot[:] = q, qdot
+            ctx.wrench_ext[:] = rng.normal(0, 20, 6)
+            ctx.wrench_contact[:] = rng.normal(0, 2, 6)
+            pose, J = robot.kinematics(q)
+            ctx.p[:], ctx.Q[:], ctx.J[:], ctx.M[:], ctx.g[:] = pose.p, pose.Q, J, robot.mass_matrix(q), robot.gravity(q)
+            if rng.random() < 0.3:  # corrupt one field
+                field = rng.choice(["q", "qdot", "wrench_ext", "wrench_contact", "p", "Q", "J", "M", "g", "t"])
+                if field == "t":
+                    ctx.input.t = float(rng.choice(bad))
+                else:
+                    arr = getattr(ctx, field).reshape(-1)
+                    arr[rng.integers(arr.size)] = rng.choice(bad)
+                    if rng.random() < 0.2:
+                        arr[:] = rng.choice(bad)
+            if rng.random() < 0.05 and np.all(np.abs(ctx.Q) < 2.0):  # a non-unit quaternion, or a pose far off
+                ctx.Q[:] = ctx.Q * rng.choice([0.5, 2.0])
+            if rng.random() < 0.05 and np.all(np.abs(ctx.p) < 10.0):
+                ctx.p[:] = ctx.p + rng.normal(0, 0.2, 3)
+            status = ctx.step_q() if rng.random() < 0.5 else ctx.step()
+            out = ctx.output
+            statuses.add(status)
+            assert status == out.status and 0 <= status <= 2
+            assert _finite_output(lib, out), (k, status)
+            assert np.all(np.abs(ctx.tau_total) <= robot.tau_limit * (1 + 1e-12))
+            assert np.all(np.isfinite(ctx.tau))
+    assert {0, 2} <= statuses  # the clean samples ran the law, the corrupted ones were reported
+
+
+def test_bad_calls_return_a_status():
+    lib = exported("cutting")
+    task = library_task("cutting")
+    # NULL pointers
+    out = lib.Output()
+    assert lib.step(None, None, ctypes.addressof(out)) == 4 and out.status == 4
+    assert lib.step(None, None, None) == 4
+    # bad parameters
+    p = lib.params("gac")
+    p.delay_cycles = 99
+    with pytest.raises(Exception, match="refused"):
+        lib.context(p)
+    p = lib.params("dc")
+    p.dc.sigma0_t = -1.0
+    with pytest.raises(Exception, match="refused"):
+        lib.context(p)
+    # not started: zero torque
+    ctx = lib.context(lib.params("gac"))
+    q0 = np.radians(task.spec.robot.q0_deg)
+    ctx.q[:] = q0
+    assert ctx.step_q() == 3 and np.all(ctx.tau == 0.0) and np.all(ctx.tau_total == 0.0)
+    # bad phase index, non-finite anchor
+    x = RobotModel.load("lwr4", task.tool).fk(q0)
+    anchor = np.concatenate((x.p, x.Q))
+    assert ctx.start_phase(1, anchor) == 4 and ctx.start_phase(-1, anchor) == 4
+    assert ctx.start_phase(0, np.full(7, np.nan)) == 4
+    assert ctx.start_phase(0, anchor) == 0
+    assert lib.start_phase(None, 0, None) == 4
+
+
+def test_outside_the_tube_paper_law_stops_safe_gac_recovers():
+    """psi* >= 1: the paper's law (17) is undefined (a safe stop, flag UNDEFINED); the safe GAC's recovery law acts."""
+    task = library_task("cutting")
+    robot = RobotModel.load("lwr4", task.tool)
+    q0 = np.radians(task.spec.robot.q0_deg)
+    x0 = robot.fk(q0)
+    q = q0 + np.array([0.0, 0.05, 0.0, 0.0, 0.0, 0.0, 0.0])  # 5 cm and more off the cut: far outside the 5 mm tube
+    lib = exported("cutting")
+    for name, flag, status in (("gac-paper", 256, 1), ("gac", 1, 0)):
+        ctx = lib.context(lib.params(name))
+        ctx.start_phase(0, np.concatenate((x0.p, x0.Q)))
+        ctx.q[:], ctx.qdot[:] = q, np.zeros(7)
+        assert ctx.step_q() == status
+        out = ctx.output
+        assert out.have_nearest and out.psi > 1.0 and out.flags & flag
+        assert np.all(np.isfinite(ctx.tau_total)) and np.all(np.abs(ctx.tau_total) <= robot.tau_limit)
+        if name == "gac":  # the recovery force pulls back toward the task (against e* = p - pd)
+            e = np.array(out.e)
+            assert float(np.array(out.u[:3]) @ e[:3]) < 0.0
+
+
+def test_non_unit_quaternion_is_bad_input_and_the_last_good_sample_is_used():
+    task = library_task("cutting")
+    robot = RobotModel.load("lwr4", task.tool)
+    q0 = np.radians(task.spec.robot.q0_deg)
+    x0 = robot.fk(q0)
+    lib = exported("cutting", with_kinematics=True)
+    ctx = lib.context(lib.params("gac"))
+    ctx.start_phase(0, np.concatenate((x0.p, x0.Q)))
+    pose, J = robot.kinematics(q0)
+    ctx.q[:], ctx.qdot[:] = q0, np.zeros(7)
+    ctx.p[:], ctx.Q[:], ctx.J[:], ctx.M[:], ctx.g[:] = pose.p, pose.Q, J, robot.mass_matrix(q0), robot.gravity(q0)
+    assert ctx.step() == 0
+    good = ctx.tau_total.copy()
+    ctx.Q[:] = pose.Q * 1.01
+    assert ctx.step() == 2 and ctx.output.flags & 16  # REJECTED: the last good sample
+    np.testing.assert_allclose(ctx.tau_total, good, rtol=0, atol=1e-9)
+
+
+# --------------------------------------------------------------------------- the files
+
+
+def test_generated_code_promises(tmp_path):
+    """The strict flags, no writable globals of the library's own, nothing beyond libm and libc's mem*, the bound."""
+    src = generate(library_task("folding"), with_kinematics=True)
+    lib = exported("folding")
+    assert f"#define FOLDING_MAX_EVALUATIONS {max_evaluations(30)} " in src.files["folding.h"]
+    assert src.max_evaluations == 2 + 30 * (4 * 40 + 1)
+    assert binding.CFLAGS == ("-std=c99", "-Wall", "-Wextra", "-Werror", "-O2")
+    if shutil.which("objdump") is None or shutil.which("nm") is None:
+        pytest.skip("objdump/nm not installed")
+    table = subprocess.run(["objdump", "-t", str(lib.path)], capture_output=True, text=True, check=True).stdout
+    writable = [ln for ln in table.splitlines() if re.search(r"\s\.(data|bss)\s", ln) and "folding" in ln]
+    assert writable == []  # only .rodata / .data.rel.ro (read-only after relocation)
+    undefined = subprocess.run(["nm", "-D", "--undefined-only", str(lib.path)], capture_output=True, text=True).stdout
+    names = {ln.split()[-1].split("@")[0] for ln in undefined.splitlines() if ln.strip()}
+    allowed = {"sqrt", "sin", "cos", "sincos", "tan", "asin", "atan2", "log1p", "pow", "fmod", "fmax", "fmin", "ceil",
+               "exp", "log", "fabs", "floor", "acos", "atan", "hypot", "copysign"}  # fmt: skip
+    libc = {"memcpy", "memmove", "memset", "__stack_chk_fail", "__cxa_finalize", "_ITM_deregisterTMCloneTable",
+            "_ITM_registerTMCloneTable", "__gmon_start__"}  # fmt: skip
+    assert names - allowed - libc == set()
+    assert not names & {"malloc", "calloc", "realloc", "free"}
+
+
+def test_export_command_writes_the_folder(tmp_path):
+    r = run_gac("export", "cutting", "--out", str(tmp_path / "lib"), "--json")
+    assert r.code == 0, r.stderr
+    import json
+
+    data = json.loads(r.stdout)
+    assert data["name"] == "cutting" and not data["with_kinematics"]
+    for f in ("cutting.h", "cutting.c", "example.c", "CMakeLists.txt", "Makefile", "README.md"):
+        assert (tmp_path / "lib" / f).is_file()
+    assert "#define CUTTING_WITH_KINEMATICS 0" in (tmp_path / "lib" / "cutting.h").read_text()
+    bad = run_gac("export", "cutting", "--out", str(tmp_path / "x"), "--name", "9lives")
+    assert bad.code == 2 and "cannot prefix C identifiers" in bad.stderr
+    assert default_library_name(library_task("peg_in_hole")) == "peg_in_hole"
+
+
+def test_simulate_backend_c(tmp_path):
+    r = run_gac("simulate", "cutting", "--backend", "c", "--duration", "0.5", "--out", str(tmp_path), "--json")
+    assert r.code == 0, r.stderr
+    import json
+
+    data = json.loads(r.stdout)
+    assert data["backend"] == "c" and data["status"] == "time limit"
+    assert run_gac("simulate", "cutting", "--backend", "fortran").code == 2
+
+
+@pytest.mark.slow
+def test_cmake_build_and_example_on_a_states_csv(tmp_path):
+    """The folder builds with CMake; ``example`` replays a ``gac simulate --states-csv`` run to round-off.
+
+    Both flavours: folding with kinematics, built with CMake (example steps NAME_step_q from q
+    alone, through the phase switch), and cutting without, built with make (NAME_step from the
+    CSV's pose, J, M and g).
+    """
+    if shutil.which("cmake") is None or shutil.which("make") is None:
+        pytest.skip("cmake/make not installed")
+    for task, kin, dur, builder in (("folding", True, "6.5", "cmake"), ("cutting", False, "2", "make")):
+        sim = tmp_path / f"sim_{task}"
+        r = run_gac("simulate", task, "--duration", dur, "--out", str(sim), "--states-csv", "--json")
+        assert r.code == 0, r.stderr
+        folder = tmp_path / f"lib_{task}"
+        args = ["export", task, "--out", str(folder)] + (["--with-kinematics"] if kin else [])
+        assert run_gac(*args).code == 0
+        if builder == "cmake":
+            subprocess.run(["cmake", "-S", str(folder), "-B", str(folder / "build")], check=True, capture_output=True)
+            subprocess.run(["cmake", "--build", str(folder / "build")], check=True, capture_output=True)
+            exe = folder / "build" / "example"
+        else:
+            subprocess.run(["make", "-C", str(folder)], check=True, capture_output=True)
+            exe = folder / "example"
+        run = subprocess.run([str(exe), str(sim / "states.csv"), str(tmp_path / f"{task}.csv")],
+                             capture_output=True, text=True, check=True)  # fmt: skip
+        m = re.search(r"max \|tau - tau\(csv\)\| = (\S+) Nm \(largest \|tau\(csv\)\| (\S+) Nm\)", run.stderr)
+        assert m, run.stderr
+        assert float(m.group(1)) <= 1e-9 * max(1.0, float(m.group(2))), run.stderr
+        if task == "folding":
+            assert "1 phase switches" in run.stderr
+        rows = (tmp_path / f"{task}.csv").read_text().splitlines()
+        assert len(rows) == int(float(dur) * 1000) + 1
+
+
+def test_recorder_contact_column_is_the_watched_objects():
+    """The contact wrench a row carries is the switch object's, for the phase before the row (zeros after the switch)."""
+    states = recorded("folding", "gc", DURATION["folding"])
+    k = int(np.argmax(states.phase == 1))
+    assert np.linalg.norm(states.wrench_contact[k, :3]) >= 1.0  # the row the library switches at
+    assert np.all(states.wrench_contact[k + 1 :] == 0.0)  # the fold phase watches nothing
+    assert np.all(np.linalg.norm(states.wrench_contact[1:k, :3], axis=1) < 1.0)
