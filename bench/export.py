@@ -38,7 +38,7 @@ from pathlib import Path
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-import numpy as np  # noqa: E402
+import numpy as np
 
 HARNESS = r"""
 #define _POSIX_C_SOURCE 199309L
@@ -196,7 +196,11 @@ def binding_times(lib, states_rows: np.ndarray, anchor: np.ndarray, calls: int, 
         tau.copy()
         times[k] = clock() - t0
     times.sort()
-    return {"median_ns": float(times[calls // 2]), "p99_ns": float(times[int(0.99 * calls)]), "max_ns": float(times[-1])}
+    return {
+        "median_ns": float(times[calls // 2]),
+        "p99_ns": float(times[int(0.99 * calls)]),
+        "max_ns": float(times[-1]),
+    }
 
 
 def whole_runs(repeats: int) -> list[dict]:

@@ -18,7 +18,6 @@ import math
 import re
 import shutil
 import subprocess
-from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np

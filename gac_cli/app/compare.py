@@ -201,7 +201,9 @@ def run_comparison(
     t0 = time.perf_counter()
     jobs = jobs or os.cpu_count() or 1
     work = [
-        (str(task_path), c, i, subjects, seed, duration, operator, backend) for i in range(subjects) for c in controllers
+        (str(task_path), c, i, subjects, seed, duration, operator, backend)
+        for i in range(subjects)
+        for c in controllers
     ]
     records: list[RunRecord] = []
     if jobs == 1:

@@ -352,7 +352,9 @@ def execute(spec: RunSpec) -> dict[str, Any]:
 
             contacts = {o.name: o for o in objects_from_spec(setup.world.spec.environment)}
             dc = DCParameters(**setup.dc) if spec.controller == "dc" and setup.dc else None
-            ctrl: Any = make_backend_controller(setup.model, spec.controller, spec.backend, robot, contacts=contacts, dc=dc)
+            ctrl: Any = make_backend_controller(
+                setup.model, spec.controller, spec.backend, robot, contacts=contacts, dc=dc
+            )
         elif spec.controller == "dc" and setup.dc:
             ctrl = DCController(robot, None, DCParameters(**setup.dc))
         else:

@@ -140,7 +140,9 @@ class ExportedLibrary:
                 *((f, d if f in OUTPUT_SCALARS else d * n) for f, n in self.output_doubles()),
             ],
         )
-        self.Kin = _struct("Kin", [("p", d * 3), ("Q", d * 4), ("J", (d * nq) * 6), ("M", (d * nq) * nq), ("g", d * nq)])
+        self.Kin = _struct(
+            "Kin", [("p", d * 3), ("Q", d * 4), ("J", (d * nq) * 6), ("M", (d * nq) * nq), ("g", d * nq)]
+        )
         sizes = (ctypes.c_size_t * 4)()
         self._fn("sizes", None, [ctypes.c_void_p])(sizes)
         want = [ctypes.sizeof(self.Input), ctypes.sizeof(self.Output), ctypes.sizeof(self.Params)]
@@ -151,8 +153,8 @@ class ExportedLibrary:
         self.init = self._fn("init", ctypes.c_int, [vp, vp])
         self.start_phase = self._fn("start_phase", ctypes.c_int, [vp, ctypes.c_int, vp])
         self.step = self._fn("step", ctypes.c_int, [vp, vp, vp])
-        self.step_q = self._fn("step_q", ctypes.c_int, [vp, vp, vp]) if self.with_kinematics else None
-        self.kinematics = self._fn("kinematics", ctypes.c_int, [vp, vp]) if self.with_kinematics else None
+        self.step_q: Any = self._fn("step_q", ctypes.c_int, [vp, vp, vp]) if self.with_kinematics else None
+        self.kinematics: Any = self._fn("kinematics", ctypes.c_int, [vp, vp]) if self.with_kinematics else None
         self.stored_energy = self._fn("stored_energy", ctypes.c_int, [vp, ctypes.c_double, vp])
         self.default_params_fn = self._fn("default_params", None, [vp])
         self.phase_count = int(self._fn("phase_count", ctypes.c_int, [])())
@@ -220,19 +222,22 @@ class CContext:
         ins, outs = ptr(self.input), ptr(self.output)
         self.step = functools.partial(lib.step, self._ptr, ins, outs)  #: run one cycle from the whole input
         #: run one cycle from t, q, qdot and the wrenches (kinematics in C); None without kinematics
-        self.step_q = functools.partial(lib.step_q, self._ptr, ins, outs) if lib.step_q is not None else None
+        self.step_q: Any = functools.partial(lib.step_q, self._ptr, ins, outs) if lib.step_q is not None else None
         view = np.ctypeslib.as_array
         i, o = self.input, self.output
-        self.q, self.qdot, self.wrench_ext, self.wrench_contact = view(i.q), view(i.qdot), view(i.wrench_ext), view(
-            i.wrench_contact
+        self.q, self.qdot, self.wrench_ext, self.wrench_contact = (
+            view(i.q),
+            view(i.qdot),
+            view(i.wrench_ext),
+            view(i.wrench_contact),
         )
         self.p, self.Q, self.J, self.M, self.g = view(i.p), view(i.Q), view(i.J), view(i.M), view(i.g)
         self.tau, self.tau_total, self.u = view(o.tau), view(o.tau_total), view(o.u)
         n_doubles = sum(n for _, n in lib.output_doubles())
         start = type(o).t.offset
         #: every double of the output, t to anchor (one copy reads them all); offsets in :attr:`offsets`
-        self.doubles = np.frombuffer(o, dtype=np.float64, count=n_doubles, offset=start)
-        self.ints = np.frombuffer(o, dtype=np.intc, count=len(OUTPUT_INTS))  #: status ... iterations
+        self.doubles = np.frombuffer(memoryview(o).cast("B"), dtype=np.float64, count=n_doubles, offset=start)
+        self.ints = np.frombuffer(memoryview(o).cast("B"), dtype=np.intc, count=len(OUTPUT_INTS))  #: status ... iterations
         self.offsets: dict[str, int] = {}
         at = 0
         for f, n in lib.output_doubles():

@@ -24,8 +24,8 @@ from typing import Any
 
 import numpy as np
 
-from gac_cli.controllers.dissipative import DCParameters
 from gac_cli.controllers.base import FRI_DELAY_CYCLES, FRI_PERIOD_S, Controller, CycleInfo, FRIState
+from gac_cli.controllers.dissipative import DCParameters
 from gac_cli.errors import GacError
 from gac_cli.export.binding import ExportedLibrary
 from gac_cli.pose import Pose
@@ -70,7 +70,9 @@ class CController(Controller):
         if not library.with_kinematics or library.step_q is None:
             raise GacError(f"library '{library.name}' was exported without kinematics: CController needs step_q")
         if library.phase_count != len(model.phases):
-            raise GacError(f"library '{library.name}' has {library.phase_count} phases, task '{model.name}' {len(model.phases)}")
+            raise GacError(
+                f"library '{library.name}' has {library.phase_count} phases, task '{model.name}' {len(model.phases)}"
+            )
         self.name = controller
         self.library = library
         self.model = model
@@ -127,7 +129,9 @@ class CController(Controller):
     def _force(self, index: int, anchor: Array) -> None:
         status = self.context.start_phase(index, anchor)
         if status != 0:
-            raise GacError(f"{self.library.name}_start_phase({index}) failed (status {status}): anchor {anchor.tolist()}")
+            raise GacError(
+                f"{self.library.name}_start_phase({index}) failed (status {status}): anchor {anchor.tolist()}"
+            )
         self._c_phase, self._cycles, self._expected = index, 0, None
 
     # ------------------------------------------------------------------ cycle
@@ -149,7 +153,7 @@ class CController(Controller):
         if watched is not None:
             self._wcon[:] = self._contact(watched, state)
         self._step()
-        status, flags, phase, _, have_pose, nearest, have_energy, _ = self._ints.tolist()
+        _, flags, phase, _, have_pose, nearest, have_energy, _ = self._ints.tolist()
         if phase != self._c_phase or self._expected is not None:
             self._check_switch(phase)
         self._cycles += 1
@@ -212,9 +216,6 @@ class CController(Controller):
         if psi is None:
             return self._energy
         return self.context.stored_energy(psi)
-
-
-
 
 
 _sources: dict[tuple[int, str | None], tuple[Any, Any]] = {}  # (id(task), solver) -> (weakref to the task, sources)
@@ -296,4 +297,6 @@ def make_backend_controller(
     if dc is not None and controller.lower() == "dc":
         return DCController(robot, solver, dc)
     return make_controller(controller, robot, solver)
+
+
 __all__ = ["BACKENDS", "CController", "library_for", "make_backend_controller", "make_c_controller"]

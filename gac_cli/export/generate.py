@@ -339,7 +339,9 @@ def _phase_entry(phase: PhaseModel, index: int, solver: str, nq: int, max_m: int
 def _solver_for(phase: PhaseModel, solver: str | None, notes: list[str]) -> str:
     name = resolve_solver(phase, solver)
     if name == "ipopt":
-        notes.append(f"phase '{phase.name}': IPOPT is the slow reference and is not exported; the C library uses 'fast'")
+        notes.append(
+            f"phase '{phase.name}': IPOPT is the slow reference and is not exported; the C library uses 'fast'"
+        )
         return "fast"
     if name == "closed" and not closed_form_available(phase)[0]:  # resolve_solver already refuses this
         return "fast"
@@ -386,7 +388,9 @@ def generate(
         entry = {"eval": funs.add_renamed(f"{PREFIX}_p{i}_eval", ph.eval_fun)}
         entry["tangents"] = funs.add(f"{PREFIX}_p{i}_tangents", *_tangent_function(ph))
         if s == "closed" and ph.orientation_sigma and isinstance(ph.orientation_hint, GreatCircleHint):
-            entry["great_circle"] = funs.add(f"{PREFIX}_p{i}_great_circle", *_great_circle_function(ph.orientation_hint))
+            entry["great_circle"] = funs.add(
+                f"{PREFIX}_p{i}_great_circle", *_great_circle_function(ph.orientation_hint)
+            )
         phase_funs.append(entry)
     if with_kinematics:
         funs.add(f"{PREFIX}_chain", *_kinematics_function(robot, task))
@@ -426,7 +430,9 @@ def generate(
     generated.append(_tables(task, robot, solvers, phase_funs, nq, max_m))
 
     files = _templates(task, robot, lib, "\n".join(constants), "\n".join(generated), with_kinematics, solvers, bound)
-    phases = [PhaseExport(ph.name, ph.m, s, _switch_text(ph), list(ph.sigma_names)) for ph, s in zip(task.phases, solvers)]
+    phases = [
+        PhaseExport(ph.name, ph.m, s, _switch_text(ph), list(ph.sigma_names)) for ph, s in zip(task.phases, solvers)
+    ]
     return ExportSources(lib, task.name, files, phases, nq, max_m, with_kinematics, bound, max_it, notes)
 
 
