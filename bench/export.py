@@ -215,7 +215,8 @@ def whole_runs(repeats: int) -> list[dict]:
         task = load_task(resolve_task(task_name))
         make_backend_controller(task, controller, "c")  # generate and compile before timing
         simulate(task, controller, duration=0.2)  # compile the Python evaluators
-        best = {"python": None, "c": None}
+        best: dict = {"python": None, "c": None}
+        ctrl_us: dict = {}
         sim_s = {}
         for _ in range(repeats):
             for backend in ("python", "c"):
@@ -226,12 +227,53 @@ def whole_runs(repeats: int) -> list[dict]:
                 sim_s[backend] = len(res.log) * res.log.dt
                 if best[backend] is None or wall < best[backend]:
                     best[backend] = wall
+                    ctrl_us[backend] = res.timing["controller"] / len(res.log) * 1e6
         rtf = {b: sim_s[b] / best[b] for b in best}
         results.append({
             "task": task_name, "controller": controller, "simulated_s": sim_s,
             "wall_s": best, "rtf": rtf, "ratio_c_over_python": rtf["c"] / rtf["python"],
+            "controller_us_per_cycle": ctrl_us,
+            "rest_us_per_cycle": {b: best[b] / (sim_s[b] * 1000) * 1e6 - ctrl_us[b] for b in best},
         })  # fmt: skip
     return results
+
+
+def dc_closeness() -> list[dict]:
+    """DC in the closed loop, C against Python, every library task (subject 0): how far apart the runs end.
+
+    Not a timing: DC's stick/slip law is round-off sensitive (docs/export.md, section 4), so
+    this states how close the two runs are: status, duration, the largest relative metric
+    difference (1e-12 absolute for metrics that are zero up to round-off), the first cycle
+    where a joint differs by more than 1e-9 rad, and the largest joint difference.
+    """
+    from gac_cli.analysis.metrics import compute_metrics
+    from gac_cli.export.controller import make_backend_controller
+    from gac_cli.sim.run import simulate
+    from gac_cli.task.model import load_task
+    from gac_cli.taskfile.library import list_tasks, resolve_task
+
+    rows = []
+    for entry in list_tasks():
+        name = entry.name
+        task = load_task(resolve_task(name))
+        rc = simulate(task, make_backend_controller(task, "dc", "c"))
+        rp = simulate(task, "dc")
+        mc, mp = compute_metrics(rc).as_dict(), compute_metrics(rp).as_dict()
+        n = min(len(rc.log), len(rp.log))
+        dq = np.max(np.abs(rc.log.q[:n] - rp.log.q[:n]), axis=1)
+        worst, which = 0.0, "-"
+        for k, v in mp.items():
+            if isinstance(v, (int, float)) and np.isfinite(v) and v != 0:
+                rel = max(0.0, abs(mc[k] - v) - 1e-12) / abs(v)
+                if rel > worst:
+                    worst, which = rel, k
+        rows.append({
+            "task": name, "status": [rc.status, rp.status], "duration_s": [mc["duration_s"], mp["duration_s"]],
+            "worst_relative": worst, "worst_metric": which,
+            "first_cycle_q_differs": int(np.argmax(dq > 1e-9)) if np.any(dq > 1e-9) else None,
+            "max_dq_rad": float(dq.max()), "cycles": n,
+        })  # fmt: skip
+    return rows
 
 
 def main() -> None:
@@ -240,8 +282,25 @@ def main() -> None:
     ap.add_argument("--calls", type=int, default=1_000_000)
     ap.add_argument("--binding-calls", type=int, default=1_000_000)
     ap.add_argument("--repeats", type=int, default=3, help="alternating repeats of each whole run")
+    ap.add_argument("--dc-closeness", action="store_true", help="only: DC runs C vs Python on every library task")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
+    if args.dc_closeness:
+        rows = dc_closeness()
+        if args.json:
+            print(json.dumps(rows, indent=2))
+            return
+        print(
+            "| task | status C / Python | T_f C / Python (s) | largest relative metric difference | first cycle q differs > 1e-9 rad | max |dq| (rad) |"
+        )
+        print("|---|---|---|---|---:|---:|")
+        for r in rows:
+            st = r["status"][0] if r["status"][0] == r["status"][1] else " / ".join(r["status"])
+            first = r["first_cycle_q_differs"]
+            when = "never" if first is None else f"{first} of {r['cycles']}"
+            print(f"| {r['task']} | {st} | {r['duration_s'][0]:.3f} / {r['duration_s'][1]:.3f} | "
+                  f"{r['worst_relative']:.2g} ({r['worst_metric']}) | {when} | {r['max_dq_rad']:.2g} |")  # fmt: skip
+        return
     from gac_cli.export import binding
     from gac_cli.export.generate import generate
     from gac_cli.task.model import load_task
@@ -280,8 +339,10 @@ def main() -> None:
           f"{bd['max_iterations_seen']}")  # fmt: skip
     print("whole runs (subject 0, full task), real-time factor, best of", args.repeats)
     for r in report["whole_runs"]:
+        cu, ru = r["controller_us_per_cycle"], r["rest_us_per_cycle"]
         print(f"  {r['task']:8s} {r['controller']:4s} python {r['rtf']['python']:6.1f}x  c {r['rtf']['c']:6.1f}x  "
-              f"ratio {r['ratio_c_over_python']:.2f}  (simulated {r['simulated_s']['c']:.2f} s)")  # fmt: skip
+              f"ratio {r['ratio_c_over_python']:.2f}  (simulated {r['simulated_s']['c']:.2f} s; per cycle: controller "
+              f"{cu['python']:.1f} -> {cu['c']:.1f} us, the rest of the loop {ru['python']:.1f} / {ru['c']:.1f} us)")  # fmt: skip
     sys.stdout.flush()
 
 

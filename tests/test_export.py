@@ -427,3 +427,35 @@ def test_recorder_contact_column_is_the_watched_objects():
     assert np.linalg.norm(states.wrench_contact[k, :3]) >= 1.0  # the row the library switches at
     assert np.all(states.wrench_contact[k + 1 :] == 0.0)  # the fold phase watches nothing
     assert np.all(np.linalg.norm(states.wrench_contact[1:k, :3], axis=1) < 1.0)
+
+
+def test_compare_and_sweep_with_the_c_backend_equal_python(tmp_path):
+    """``gac compare``/``gac sweep --backend c``: the same rows as the Python backend (a model error cell included)."""
+    from gac_cli.app.compare import run_comparison
+    from gac_cli.app.study import study_from_text
+    from gac_cli.app.sweep import run_sweep
+    from gac_cli.taskfile.library import resolve_task
+
+    path = resolve_task("cutting")
+    a, b = (run_comparison(path, "cutting", ["gac", "gc"], 2, 0, 1, 0.3, backend=bk) for bk in ("c", "python"))
+    for ra, rb in zip(a.records, b.records, strict=True):
+        assert (ra.subject, ra.controller, ra.status) == (rb.subject, rb.controller, rb.status)
+        _metrics_equal(ra.metrics, rb.metrics, 1e-9)
+    study = """\
+name: tiny_c
+task: cutting
+controllers: [gac, gc]
+subjects: 2
+duration_s: 0.3
+axes:
+  - {name: shift_x_m, kind: model_translation, direction: [1, 0, 0], values: [0.004]}
+"""
+    st = study_from_text(study, str(tmp_path / "s.yaml"))
+    rc = run_sweep(st, tmp_path / "c", jobs=1, figures=False, backend="c")
+    rp = run_sweep(st, tmp_path / "py", jobs=1, figures=False, backend="python")
+    assert rc.failed == rp.failed == 0 and len(rc.rows) == len(rp.rows) == 8
+    for x, y in zip(rc.rows, rp.rows, strict=True):
+        assert x["backend"] == "c" and y["backend"] == "python" and x["run_id"] == y["run_id"]
+        _metrics_equal(
+            {k: v for k, v in x.items() if k != "wall_time_s"}, {k: v for k, v in y.items() if k != "wall_time_s"}, 1e-9
+        )

@@ -237,7 +237,9 @@ class CContext:
         start = type(o).t.offset
         #: every double of the output, t to anchor (one copy reads them all); offsets in :attr:`offsets`
         self.doubles = np.frombuffer(memoryview(o).cast("B"), dtype=np.float64, count=n_doubles, offset=start)
-        self.ints = np.frombuffer(memoryview(o).cast("B"), dtype=np.intc, count=len(OUTPUT_INTS))  #: status ... iterations
+        self.ints = np.frombuffer(
+            memoryview(o).cast("B"), dtype=np.intc, count=len(OUTPUT_INTS)
+        )  #: status ... iterations
         self.offsets: dict[str, int] = {}
         at = 0
         for f, n in lib.output_doubles():

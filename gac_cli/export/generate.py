@@ -31,13 +31,12 @@ import keyword
 import math
 import re
 from dataclasses import dataclass, field
-from importlib import resources
+from importlib import metadata, resources
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
-from gac_cli import __version__ as GAC_VERSION
 from gac_cli.controllers.dissipative import DCParameters
 from gac_cli.controllers.safety import render_bound
 from gac_cli.errors import GacError
@@ -52,6 +51,17 @@ from gac_cli.task.primitives.context import AffineHint, FreeHint, GreatCircleHin
 from gac_cli.taskfile.schema import ContactSwitch, SigmaSwitch
 
 PREFIX = "gacx"  #: the templates' name, replaced by the library's
+
+
+def _gac_version() -> str:
+    """The installed gac's version (the package root is outside the layers, so not imported from there)."""
+    try:
+        return metadata.version("gac")
+    except metadata.PackageNotFoundError:
+        return "unknown"
+
+
+GAC_VERSION = _gac_version()
 #: the largest actuation delay with a render bound (at 5 cycles no damping reaches the decay the bound asks for)
 MAX_DELAY = 4
 #: files of an exported directory, {name} standing for the library's name
