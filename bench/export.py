@@ -117,9 +117,12 @@ int main(int argc, char** argv) {
     t0 = now_ns();
     for (i = 0; i < n; ++i) { z[0] += 1e-9; @NAME@_phases[0].eval(z, o, iw, w); s += o[0]; }
     t1 = now_ns();
-    printf("{\"median_ns\": %.1f, \"p99_ns\": %.1f, \"max_ns\": %.1f, \"max_iterations\": %d, "
-           "\"eval_ns\": %.2f, \"check\": %g}\n",
-           dt_ns[calls / 2], dt_ns[(long)(0.99 * (double)calls)], dt_ns[calls - 1], max_it, (t1 - t0) / (double)n, s);
+    long over = 0;
+    for (i = 0; i < calls; ++i) over += dt_ns[i] > 25000.0;
+    printf("{\"median_ns\": %.1f, \"p99_ns\": %.1f, \"p9999_ns\": %.1f, \"max_ns\": %.1f, \"over_25us\": %ld, "
+           "\"max_iterations\": %d, \"eval_ns\": %.2f, \"check\": %g}\n",
+           dt_ns[calls / 2], dt_ns[(long)(0.99 * (double)calls)], dt_ns[(long)(0.9999 * (double)calls)],
+           dt_ns[calls - 1], over, max_it, (t1 - t0) / (double)n, s);
   }
   free(data); free(dt_ns); free(ctx);
   return 0;
@@ -326,9 +329,10 @@ def main() -> None:
         print(json.dumps(report, indent=2))
         return
     print(f"C step ({args.task}, {args.calls} calls replaying a recorded {len(rows)}-cycle GAC run), us:")
-    print(f"  {'':18s} {'median':>8s} {'p99':>8s} {'max':>8s}")
+    print(f"  {'':18s} {'median':>8s} {'p99':>8s} {'p99.99':>8s} {'max':>9s} {'> 25 us':>8s}")
     for k, v in report["c_step"].items():
-        print(f"  {k:18s} {v['median_ns'] / 1e3:8.3f} {v['p99_ns'] / 1e3:8.3f} {v['max_ns'] / 1e3:8.2f}")
+        print(f"  {k:18s} {v['median_ns'] / 1e3:8.3f} {v['p99_ns'] / 1e3:8.3f} {v['p9999_ns'] / 1e3:8.2f} "
+              f"{v['max_ns'] / 1e3:9.1f} {v['over_25us']:8d}")  # fmt: skip
     b = report["binding"]
     print(f"Python binding (gac step_q, write q/qdot/wrenches + call + copy tau), us: median {b['median_ns'] / 1e3:.3f}, "
           f"p99 {b['p99_ns'] / 1e3:.3f}, max {b['max_ns'] / 1e3:.1f}")  # fmt: skip

@@ -163,11 +163,7 @@ def test_replay_with_the_arms_kinematics_as_input():
 @pytest.mark.parametrize("task", ALL_TASKS)
 def test_every_library_task_replay_agrees(task, controller):
     states = recorded(task, controller, DURATION.get(task, 3.0))
-    a = replay(task, controller, states)
-    if controller == "dc":  # round-off sensitive (stick/slip), but one cycle at a time it is the same law
-        assert a.run_tau == 0.0 and a.phases_differ == 0 and a.tau <= 1e-9, a
-    else:
-        assert_agrees(a)
+    assert_agrees(replay(task, controller, states))  # DC too: round-off sensitive in a run, the same law per cycle
 
 
 def test_closed_loop_run_with_the_c_backend_equals_python():
@@ -459,3 +455,49 @@ axes:
         _metrics_equal(
             {k: v for k, v in x.items() if k != "wall_time_s"}, {k: v for k, v in y.items() if k != "wall_time_s"}, 1e-9
         )
+
+
+def test_sigma_switch_inside_the_library(tmp_path):
+    """A sigma switch (no library task has one): cutting split in two phases at s = 0.03, the library switches itself."""
+    from helpers import ROOT
+
+    text = (ROOT / "task_library" / "cutting.yaml").read_text()
+    head, rest = text.split("phases:\n")
+    body, sim = rest.split("simulation:\n")
+    first = body.replace("  - name: cut", "  - name: first").replace(
+        "    operator: {goal: [0.125]}", "    operator: {goal: [0.06]}\n    switch: {when: sigma, name: s, above: 0.03}"
+    )
+    second = body.replace("  - name: cut", "  - name: second").replace("initial: [0.0]", "initial: [0.03]")
+    path = tmp_path / "two_cuts.yaml"
+    path.write_text(
+        head.replace("name: cutting", "name: two_cuts") + "phases:\n" + first + second + "simulation:\n" + sim
+    )
+    states = recorded(str(path), "gac", 2.0)
+    k = int(np.argmax(states.phase == 1))
+    assert k > 0 and states.sigma[k - 1, 0] >= 0.03 > states.sigma[k - 2, 0]  # the run switched on sigma*
+    assert_agrees(replay(str(path), "gac", states))
+
+
+def test_free_orientation_closed_form(tmp_path):
+    """The closed form of a free orientation (ZYX angles; no library task has one): peg_in_hole with a free peg."""
+    from helpers import ROOT
+
+    text = (ROOT / "task_library" / "peg_in_hole.yaml").read_text().replace("name: peg_in_hole", "name: peg_free", 1)
+    text = text.replace("names: [s1, s2, s3, s4]", "names: [s1, s2, s3, s4, s5, s6]")
+    text = text.replace(
+        "lower: [-0.10, -0.10, -0.15, 0.0]", f"lower: [-0.10, -0.10, -0.15, {-math.pi}, -1.5, {-math.pi}]"
+    )
+    text = re.sub(r"upper: \[0.10, 0.10, 0.03, 1.0\].*", f"upper: [0.10, 0.10, 0.03, {math.pi}, 1.5, {math.pi}]", text)
+    text = text.replace(
+        "initial: [-0.04, 0.03, -0.08, 0.25]", f"initial: [-0.04, 0.03, -0.08, {-math.pi / 2}, 0.0, 0.0]"
+    )
+    text = re.sub(r"    orientation:\n      great_circle:\n.*\n.*\n.*\n",
+                  "    orientation:\n      free: {angles: [s4, s5, s6], base: [0.0, 1.0, 0.0, 0.0]}\n", text)  # fmt: skip
+    text = text.replace("alpha: [0.02, 0.02, 0.02, 0.05]", "alpha: [0.02, 0.02, 0.02, 0.1, 0.1, 0.1]")
+    text = re.sub(r"operator: \{goal: .*", "operator: {goal: [0.0, 0.0, 0.03, -1.885, 0.0, 0.0]}", text)
+    path = tmp_path / "peg_free.yaml"
+    path.write_text(text)
+    src = generate(library_task(str(path)))
+    assert src.phases[0].solver == "closed" and "{3, 4, 5}" in src.files["peg_free.c"]  # the free angles' indices
+    a = replay(str(path), "gac", recorded(str(path), "gac", 1.5))
+    assert_agrees(a)

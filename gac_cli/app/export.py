@@ -46,4 +46,6 @@ def export_task(
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     files = [write_atomic(out / fname, text) for fname, text in sources.files.items()]
+    for f in files:  # sources to share and build, not private files (write_atomic's temporary file is 0600)
+        f.chmod(0o644)
     return ExportReport(sources, out, files)
