@@ -501,3 +501,24 @@ def test_free_orientation_closed_form(tmp_path):
     assert src.phases[0].solver == "closed" and "{3, 4, 5}" in src.files["peg_free.c"]  # the free angles' indices
     a = replay(str(path), "gac", recorded(str(path), "gac", 1.5))
     assert_agrees(a)
+
+
+@pytest.mark.parametrize("m", [1, 2, 3, 4, 6])
+def test_newton_c_compiles_with_the_strict_flags(tmp_path, m):
+    """gac_cli/nearest/newton.c for every phase dimension the library tasks have, alone, with the export's flags."""
+    from gac_cli.codegen import compiler
+    from gac_cli.nearest.evaluators import newton_source
+
+    cc = compiler()
+    if cc is None:
+        pytest.skip("no C compiler")
+    src = tmp_path / "newton.c"
+    src.write_text(
+        "#include <math.h>\ntypedef double casadi_real;\ntypedef long long casadi_int;\n#define CASADI_SYMBOL_EXPORT\n"
+        "static int gac_eval(const casadi_real* z, casadi_real* out, casadi_int* iw, casadi_real* w) {\n"
+        "  (void)iw; (void)w; out[0] = z[0] * z[0]; return 0;\n}\n" + newton_source(m)
+    )
+    r = subprocess.run(
+        [cc, *binding.CFLAGS, "-c", str(src), "-o", str(tmp_path / "n.o")], capture_output=True, text=True
+    )
+    assert r.returncode == 0, r.stderr
