@@ -289,7 +289,7 @@ def _newton_instance(index: int, m: int) -> str:
 def _switch_text(phase: PhaseModel) -> str:
     sw = phase.spec.switch
     if isinstance(sw, ContactSwitch):
-        return f"contact: |f| of '{sw.object}' >= {sw.force_N:g} N"
+        return f"contact: the force of '{sw.object}' >= {sw.force_N:g} N"
     if isinstance(sw, SigmaSwitch):
         return f"sigma: {sw.name} {'>=' if sw.above is not None else '<='} {sw.above if sw.above is not None else sw.below:g}"
     return ""
