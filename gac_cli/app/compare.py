@@ -15,6 +15,7 @@ compares the tests of one experiment run under several models.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -199,18 +200,22 @@ def run_comparison(
     all_metrics: bool = False,
     progress: Callable[[RunRecord], None] | None = None,
     operator: str = DEFAULT_OPERATOR,
+    backend: str = "python",
 ) -> Comparison:
     """Run every subject under every controller and compute the paired tests (first controller vs each other).
 
     This is ``gac sweep`` with no axes (:func:`comparison_study`): the runs go
     through the same executor and run function, and the tests through the same
     pairing (:func:`gac_cli.app.sweep.paired_tests`). ``operator`` is the
-    simulated person's model (a name of ``gac_cli.sim.human.OPERATORS``).
+    simulated person's model (a name of ``gac_cli.sim.human.OPERATORS``);
+    ``backend`` where the controllers run: ``python`` or ``c`` (the task's
+    exported library, docs/export.md).
     """
     t0 = time.perf_counter()
     study = comparison_study(task_path, controllers, subjects, seed, duration, operator)
+    runs = [dataclasses.replace(r, backend=backend) for r in study.runs()]
     rows = []
-    for _, row in execute_all(study.runs(), jobs=jobs, keep_paths=True):
+    for _, row in execute_all(runs, jobs=jobs, keep_paths=True):
         if str(row["status"]).startswith("error"):
             raise GacError(f"subject {row['subject']} under {row['controller']}: {row['status']}")
         rows.append(row)

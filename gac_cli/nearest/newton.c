@@ -34,6 +34,7 @@ static int gac_small_step(const double* step, const double* s) {
 static int gac_chol_solve(int n, double a[GAC_M][GAC_M], const double* b, double* x) {
   double ell[GAC_M][GAC_M], y[GAC_M], scale = 0.0, floor_, v, acc;
   int i, j, k;
+  if (n < 1 || n > GAC_M) return 0; /* never (1 <= n <= m); tells compilers the bounds */
   for (i = 0; i < n; ++i) if (fabs(a[i][i]) > scale) scale = fabs(a[i][i]);
   floor_ = scale > 0 ? 1e-12 * scale : 1e-300;
   for (j = 0; j < n; ++j) {
@@ -62,9 +63,9 @@ static int gac_chol_solve(int n, double a[GAC_M][GAC_M], const double* b, double
 }
 
 static int gac_newton_direction(const double* g, const double* hm, const int* free_, int k, double* d) {
-  double a[GAC_M][GAC_M], at[GAC_M][GAC_M], b[GAC_M], x[GAC_M], dmin, dmax = 0.0, beta, tau;
+  double a[GAC_M][GAC_M] = {{0.0}}, at[GAC_M][GAC_M], b[GAC_M], x[GAC_M], dmin, dmax = 0.0, beta, tau;
   int i, j, r;
-  for (i = 0; i < k; ++i) {
+  for (i = 0; i < k; ++i) { /* k >= 1 (the caller checks); a is zeroed for the compiler's flow analysis */
     for (j = 0; j < k; ++j) a[i][j] = hm[free_[i] + GAC_M * free_[j]];
     b[i] = -g[free_[i]];
   }
@@ -88,6 +89,7 @@ static int gac_newton_direction(const double* g, const double* hm, const int* fr
 static double gac_min_eig(int n, double a[GAC_M][GAC_M], double* v) {
   double A[GAC_M][GAC_M], V[GAC_M][GAC_M], off, diag, theta, t, c, sn, x, y;
   int i, j, p, q, k, sweep, imin = 0;
+  if (n < 1 || n > GAC_M) return 0.0; /* never (1 <= n <= m); tells compilers the bounds */
   for (i = 0; i < n; ++i) for (j = 0; j < n; ++j) { A[i][j] = a[i][j]; V[i][j] = i == j ? 1.0 : 0.0; }
   for (sweep = 0; sweep < 50; ++sweep) {
     off = 0.0; diag = 0.0;
@@ -115,13 +117,13 @@ static int gac_escape(casadi_real* z, casadi_real* out, casadi_int* iw, casadi_r
                       double* s, double* f, double* g, double* hm) {
   const int m = GAC_M;
   double a[GAC_M][GAC_M], v[GAC_M], vv[GAC_M], s_new[GAC_M], step[GAC_M];
-  double lam, scale = 0.0, gv = 0.0, tmax = 0.0, t, gs, ss, f_new, allowance, sg, s_best[GAC_M], f_best = 0.0;
+  double lam, scale = 0.0, gv = 0.0, tmax = 0.0, t, gs, ss, f_new, allowance, sg, s_best[GAC_M] = {0.0}, f_best = 0.0;
   int free_[GAC_M], n, i, j, k, pass, evaluated = 0, found = 0;
   n = gac_free_set(s, g, lo, hi, free_);
   if (n == 0) return 0;
   for (i = 0; i < m; ++i) if (fabs(hm[i + m * i]) > scale) scale = fabs(hm[i + m * i]);
   for (i = 0; i < n; ++i) for (j = 0; j < n; ++j) a[i][j] = hm[free_[i] + m * free_[j]];
-  for (i = 0; i < n; ++i) vv[i] = 0.0;
+  for (i = 0; i < m; ++i) vv[i] = 0.0; /* (all m: compilers cannot see that only n are read) */
   if (gac_chol_solve(n, a, vv, v)) return 0; /* positive definite: a minimum, nothing to escape (the common case) */
   lam = gac_min_eig(n, a, v);
   if (!(lam < -GAC_NEGCURV * scale)) return 0;
