@@ -13,6 +13,12 @@ differ), so use this to compare two versions of the same loop, and
 ``bench/simulate.py`` for real-time factors.
 
     python bench/instructions.py [--task cutting] [--controller gac] [--reference REV] [--short 0.5] [--long 2.0]
+    python bench/instructions.py --controller gac-paper --operator compliant --delay 0 \
+        --reference 2059787 --reference-controller gac     # the old code's configuration against the old code
+
+``--operator`` and ``--delay`` go to ``simulate()`` of the current tree (and of the
+reference with ``--reference-options``; revisions before those options ran the
+equivalent of ``--operator compliant --delay 0``), as in ``bench/simulate.py``.
 
 Needs valgrind (Debian package ``valgrind``). Each run takes a minute or two.
 """
@@ -20,6 +26,7 @@ Needs valgrind (Debian package ``valgrind``). Each run takes a minute or two.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import re
 import shutil
@@ -33,27 +40,31 @@ ROOT = HERE.parent
 
 #: what each valgrind run executes: warm-up (compiles the evaluators), then one run of the given length
 PROGRAM = """
-import sys
-task_name, controller, duration = sys.argv[1], sys.argv[2], float(sys.argv[3])
+import json, sys
+task_name, controller, duration, options = sys.argv[1], sys.argv[2], float(sys.argv[3]), json.loads(sys.argv[4])
 sys.path.insert(0, {bench!r})
 from simulate import _api
 load_task, resolve_task, simulate, default_subject = _api()
 task = load_task(resolve_task(task_name))
-simulate(task, controller, default_subject(), duration=0.3)
-r = simulate(task, controller, default_subject(), duration=duration)
+simulate(task, controller, default_subject(), duration=0.3, **options)
+r = simulate(task, controller, default_subject(), duration=duration, **options)
 print("CYCLES", len(r.log.t))
 """
 
 
-def count(tree: Path, task: str, controller: str, duration: float) -> tuple[int, int]:
-    """(instructions, cycles) of one run of ``duration`` s against the package in ``tree``."""
+def count(tree: Path, task: str, controller: str, duration: float, options: dict | None = None) -> tuple[int, int]:
+    """(instructions, cycles) of one run of ``duration`` s against the package in ``tree``.
+
+    ``options`` go to ``simulate()`` (``operator``, ``delay_cycles``).
+    """
     python = os.path.realpath(sys.executable)  # not a shim script: valgrind must see the interpreter
     with tempfile.TemporaryDirectory(prefix="gac-cg-") as tmp:
         prog = Path(tmp) / "run.py"
         prog.write_text(PROGRAM.format(bench=str(HERE)))
         cmd = ["valgrind", "--tool=callgrind", f"--callgrind-out-file={tmp}/cg.out", python, str(prog)]
         env = dict(os.environ, PYTHONPATH=str(tree), OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
-        proc = subprocess.run([*cmd, task, controller, str(duration)], env=env, capture_output=True, text=True)
+        args = [task, controller, str(duration), json.dumps(options or {})]
+        proc = subprocess.run([*cmd, *args], env=env, capture_output=True, text=True)
     m_i = re.search(r"Collected\s*:\s*(\d+)", proc.stderr)
     m_c = re.search(r"CYCLES (\d+)", proc.stdout)
     if proc.returncode != 0 or not m_i or not m_c:
@@ -61,10 +72,10 @@ def count(tree: Path, task: str, controller: str, duration: float) -> tuple[int,
     return int(m_i.group(1)), int(m_c.group(1))
 
 
-def per_cycle(tree: Path, args: argparse.Namespace) -> float:
+def per_cycle(tree: Path, args: argparse.Namespace, controller: str, options: dict) -> float:
     """Instructions per cycle of the loop (difference of a long and a short run)."""
-    i0, n0 = count(tree, args.task, args.controller, args.short)
-    i1, n1 = count(tree, args.task, args.controller, args.long)
+    i0, n0 = count(tree, args.task, controller, args.short, options)
+    i1, n1 = count(tree, args.task, controller, args.long, options)
     if n1 <= n0:
         raise RuntimeError(f"the long run ({n1} cycles) is not longer than the short one ({n0}): the run ended early")
     return (i1 - i0) / (n1 - n0)
@@ -75,21 +86,36 @@ def main() -> None:
     ap.add_argument("--task", default="cutting")
     ap.add_argument("--controller", default="gac")
     ap.add_argument("--reference", metavar="REV", help="also count this git revision")
+    ap.add_argument("--reference-controller", help="the controller's name in the reference (e.g. gac for gac-paper)")
+    ap.add_argument(
+        "--reference-options",
+        action="store_true",
+        help="pass --operator/--delay to the reference too (when it has them; older revisions have neither)",
+    )
+    ap.add_argument("--operator", help="operator model (default: the package's default)")
+    ap.add_argument("--delay", type=int, help="actuation delay in cycles (default: the package's, FRI: 1)")
     ap.add_argument("--short", type=float, default=0.5, help="length of the short run, s")
     ap.add_argument("--long", type=float, default=2.0, help="length of the long run, s (the run must not end earlier)")
     args = ap.parse_args()
     if shutil.which("valgrind") is None:
         sys.exit("valgrind is not installed (apt-get install valgrind)")
-    current = per_cycle(ROOT, args)
-    print(f"current: {args.task}/{args.controller}: {current / 1e3:.1f} k instructions per cycle")
+    options: dict[str, object] = {}
+    if args.operator:
+        options["operator"] = args.operator
+    if args.delay is not None:
+        options["delay_cycles"] = args.delay
+    current = per_cycle(ROOT, args, args.controller, options)
+    what = ", ".join(f"{k}={v}" for k, v in options.items())
+    print(f"current: {args.task}/{args.controller} {what}: {current / 1e3:.1f} k instructions per cycle")
     if args.reference:
         sys.path.insert(0, str(HERE))
         from _ref import export_revision
 
         with tempfile.TemporaryDirectory(prefix="gac-ref-") as tmp:
             tree = export_revision(args.reference, Path(tmp))
-            ref = per_cycle(tree, args)
-        print(f"reference {args.reference}: {ref / 1e3:.1f} k instructions per cycle")
+            ref_ctrl = args.reference_controller or args.controller
+            ref = per_cycle(tree, args, ref_ctrl, options if args.reference_options else {})
+        print(f"reference {args.reference}: {args.task}/{ref_ctrl}: {ref / 1e3:.1f} k instructions per cycle")
         print(f"instructions per cycle, current / reference: {current / ref:.3f}")
 
 

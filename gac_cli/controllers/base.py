@@ -22,13 +22,14 @@ safe stop is gravity compensation plus mass-proportional joint damping.
 from __future__ import annotations
 
 import math
+import operator
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 import numpy as np
 
-from gac_cli.controllers.safety import Flag, MeasurementGuard
+from gac_cli.controllers.safety import Flag, MeasurementGuard, all_finite
 from gac_cli.nearest.tracker import NearestPoseTracker
 from gac_cli.pose import Pose
 from gac_cli.robot.model import RobotModel
@@ -159,7 +160,7 @@ class Controller(ABC):
                 if self.guard.stopped:
                     return self._stopped(q_use, qdot_use, state, fresh=fresh)
                 q, qdot = q_use, qdot_use
-            elif not (np.isfinite(q).all() and np.isfinite(qdot).all()):
+            elif not (all_finite(q) and all_finite(qdot)):
                 self._flags |= Flag.UNDEFINED
                 return self._stopped(q, qdot, state, fresh=False)
             tau = self.control(state.t, q, qdot, np.asarray(state.wrench_ext, float))
@@ -238,18 +239,24 @@ class Controller(ABC):
         return CycleInfo(Pose(np.full(3, nan), np.full(4, nan)), np.zeros(6), sigma, nan, nan, nan, np.zeros(6))
 
     def _limited(self, tau: Array, q: Array) -> Array:
-        """The torque within the joint limits (non-finite entries: gravity compensation); records the demand."""
+        """The torque within the joint limits (non-finite entries: gravity compensation); records the demand.
+
+        The demand ``max_i |tau_i| / limit_i`` is taken on the 7 floats: the same
+        IEEE operations as numpy's ``max(abs(tau) / limit)`` at a fifth of the
+        cost (about 6 % of a paper's-law cycle, bench/instructions.py).
+        """
         lim = self.robot.tau_limit
-        if not np.isfinite(tau).all():
+        if not all_finite(tau):
             self._flags |= Flag.UNDEFINED
-            tau = self.robot.gravity(q) if np.isfinite(q).all() else np.zeros(self.robot.nq)
-        demand = float(np.max(np.abs(tau) / lim))
+            tau = self.robot.gravity(q) if all_finite(q) else np.zeros(self.robot.nq)
+        demand = max(map(operator.truediv, map(abs, tau.tolist()), lim.tolist()))
         if demand > 1.0:
             self._flags |= Flag.TORQUE
             tau = np.clip(tau, -lim, lim)
         demand = max(demand, self._demand)
-        if self.info is not None:
-            self.info = self.info._replace(flags=int(self._flags), torque_demand=demand)
+        info = self.info
+        if info is not None:  # the law's info with the cycle's final flags and demand
+            self.info = CycleInfo(*info[:7], int(self._flags), demand)
         return tau
 
     # ------------------------------------------------------------------- energy

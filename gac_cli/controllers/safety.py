@@ -70,6 +70,19 @@ ACTED = (
 )
 
 
+def all_finite(x: Array) -> bool:
+    """Whether every entry of the float array ``x`` is finite.
+
+    A finite sum means finite entries (a NaN or an infinity makes the sum
+    NaN or infinite), so the usual case is one Python sum of ``x.tolist()``:
+    about 2.4k instructions against numpy's ``isfinite(x).all()`` 11.7k
+    (valgrind), three times a cycle, about 6 % of a paper's-law cycle
+    (bench/instructions.py). A sum that is not finite (a non-finite entry,
+    or huge finite ones that overflow) is decided by numpy.
+    """
+    return math.isfinite(sum(x.tolist())) or bool(np.isfinite(x).all())
+
+
 # --------------------------------------------------------------------------- measurements
 
 
@@ -115,6 +128,7 @@ class MeasurementGuard:
         """Forget the last good sample (the next finite one is accepted)."""
         self.q_good: Array | None = None
         self.qdot_good: Array | None = None
+        self._good: tuple[list[float], list[float]] | None = None  # q_good, qdot_good as floats
         self._last: tuple[list[float], list[float]] | None = None  # the previous raw sample, if finite
         self.since_good = 0  #: cycles since the last good sample
         self.bad_streak = 0
@@ -130,29 +144,35 @@ class MeasurementGuard:
                 return False
         return True
 
+    def _follows(self, qs: list[float], vs: list[float], finite: bool) -> bool:
+        """:meth:`plausible` of a sample already converted to floats (``finite``: all of it is)."""
+        if not finite:
+            return False
+        if self._good is None:
+            return True
+        return self._consistent(qs, vs, self._good[0], self._good[1], self.since_good)
+
     def plausible(self, q: Array, qdot: Array) -> bool:
         """Whether ``(q, qdot)`` can follow the last good sample (see the class docstring)."""
         qs, vs = q.tolist(), qdot.tolist()
-        if not all(map(math.isfinite, qs)) or not all(map(math.isfinite, vs)):
-            return False
-        if self.q_good is None or self.qdot_good is None:
-            return True
-        return self._consistent(qs, vs, self.q_good.tolist(), self.qdot_good.tolist(), self.since_good)
+        return self._follows(qs, vs, all(map(math.isfinite, qs)) and all(map(math.isfinite, vs)))
 
     def check(self, q: Array, qdot: Array) -> tuple[Array | None, Array | None, bool]:
         """``(q, qdot, fresh)`` to use this cycle: the sample if plausible (fresh), else the last good one.
 
-        ``q`` is None when no good sample was ever seen.
+        ``q`` is None when no good sample was ever seen. The sample is converted
+        to floats once per cycle and the good one is kept as floats too.
         """
         self.since_good += 1
-        ok = self.plausible(q, qdot)
         qs, vs = q.tolist(), qdot.tolist()
         finite = all(map(math.isfinite, qs)) and all(map(math.isfinite, vs))
+        ok = self._follows(qs, vs, finite)
         if not ok and finite and self.bad_streak >= self.bad_run and self._last is not None:
             ok = self._consistent(qs, vs, self._last[0], self._last[1], 1)  # the measurement is back
         self._last = (qs, vs) if finite else None
         if ok:
             self.q_good, self.qdot_good = q, qdot
+            self._good = (qs, vs)
             self.since_good = 0
             self.bad_streak = 0
             self.good_streak += 1

@@ -223,10 +223,11 @@ class Plant:
         :class:`~gac_cli.errors.NumericalError` for a non-finite torque or state.
         """
         d = self.data
-        if self.delay_cycles:
-            self._queue.append(np.array(tau_cmd, float))
-            tau_cmd = self._queue.popleft()
-        tau, saturated = self._clip_torque(tau_cmd)
+        tau = self._own_copy(tau_cmd)
+        if self.delay_cycles:  # the queue holds the plant's own copies: the one that acts now needs no other
+            self._queue.append(tau)
+            tau = self._queue.popleft()
+        saturated = self._clip_torque(tau)
         w_op = self._zero6 if wrench_operator is None else np.asarray(wrench_operator, float)
         self._ctrl[:] = tau
         for _ in range(self.substeps):
@@ -243,18 +244,22 @@ class Plant:
 
     # ---------------------------------------------------------- internals
 
-    def _clip_torque(self, tau_cmd: ArrayLike) -> tuple[Array, bool]:
-        """The torque to apply (a fresh array, clipped to the limits) and whether it was clipped."""
-        tau = np.array(tau_cmd, dtype=float)  # a copy
+    def _own_copy(self, tau_cmd: ArrayLike) -> Array:
+        """A fresh (nq,) float array of the commanded torque (PlantState.tau; the caller may reuse its own)."""
+        tau = np.array(tau_cmd, dtype=float)
         if tau.shape != (self.robot.nq,):
             tau = np.broadcast_to(tau, (self.robot.nq,)).copy()
+        return tau
+
+    def _clip_torque(self, tau: Array) -> bool:
+        """Clip the plant's own torque array ``tau`` to the limits, in place; whether it was clipped."""
         if _within(tau, self._tau_max):
-            return tau, False
+            return False
         if not np.isfinite(tau).all():
             raise NumericalError(f"plant: non-finite commanded torque at t={self.data.time:.4f} s: {tau.tolist()}")
         np.clip(tau, -self._tau_limit, self._tau_limit, out=tau)
         self.saturated_steps += 1
-        return tau, True
+        return True
 
     def _apply_at_tool(self, w_op: Array, w_env: Array) -> None:
         """Apply the sum of the hand's and the environment's ``[f; m]`` at the tool point to the last link.
@@ -288,7 +293,11 @@ class Plant:
             if not np.isfinite(qvel).all():
                 raise NumericalError(f"plant: simulation diverged at t={self.data.time:.4f} s")
             self.velocity_limit_steps += 1
-        excess = max(max(lo - q, q - hi) for q, lo, hi in zip(self._qpos.tolist(), self._q_lo, self._q_hi))
+        qs = self._qpos.tolist()
+        # every joint within its range (the usual case) needs no per-joint excess; NaN takes the slow branch
+        if all(map(operator.le, self._q_lo, qs)) and all(map(operator.le, qs, self._q_hi)):
+            return
+        excess = max(max(lo - q, q - hi) for q, lo, hi in zip(qs, self._q_lo, self._q_hi))
         if excess > 0.0:
             self.position_limit_steps += 1
             self.max_position_excess_rad = max(self.max_position_excess_rad, excess)

@@ -75,6 +75,10 @@ SETTLE_SPEED_M_S = 0.01  #: the tool counts as settled below this speed...
 SETTLE_RATE_RAD_S = 0.05  #: ...and this angular rate...
 SETTLE_TIME_S = 0.3  #: ...held for this long at the goal
 
+#: Flag.TORQUE as a plain int for the per-cycle test: an ``&`` with an IntFlag member runs enum's Python code
+#: (8.7k instructions against ~50, valgrind; about 2 % of a paper's-law cycle, bench/instructions.py)
+_TORQUE = int(Flag.TORQUE)
+
 
 class Tracking(Protocol):
     """The nearest-pose figures of a cycle (a controller's CycleInfo or a NearestPoseSolution)."""
@@ -285,7 +289,7 @@ class GuidedRun:
         storage = self.plant.kinetic + ctrl.potential_energy(self._true_model_psi(state, world))
         c3 = time.perf_counter()
         flags = model_info.flags
-        limited = bool(flags & Flag.TORQUE)
+        limited = bool(flags & _TORQUE)
         try:
             new = self.plant.step(tau, w_op)
         except NumericalError as exc:
