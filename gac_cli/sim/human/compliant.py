@@ -44,6 +44,7 @@ from gac_cli.sim.human.perception import PerceivedPath, Travel, offset_weight
 from gac_cli.sim.human.plan import (
     WAIT_LEVER_M,
     DelayedVerdict,
+    PlannedSegments,
     VoluntaryProgress,
     lags_behind,
     planned_duration,
@@ -56,7 +57,7 @@ from gac_cli.sim.human.tremor import ResonantTremor
 __all__ = ["CompliantOperator", "SubjectParams", "default_subject", "sample_population"]
 
 
-class CompliantOperator:
+class CompliantOperator(PlannedSegments):
     """A person's hand on the tool: ``wrench(t, tool, tool_velocity)`` every ``dt`` [s].
 
     Implements :class:`gac_cli.sim.human.base.Operator`; knows nothing of the
@@ -164,41 +165,6 @@ class CompliantOperator:
         return np.array(self._arm.wrench(hand_p, hand_q, p, q, v))
 
     # ------------------------------------------------------------ properties
-
-    @property
-    def progress(self) -> float:
-        """u in [0, 1] of the current segment."""
-        return 0.0 if self._plan is None else self._plan.u
-
-    @property
-    def finished_plan(self) -> bool:
-        """The hand has reached u = 1 (the true goal and settling are the simulator's to check)."""
-        return self._plan is not None and self._plan.u >= 1.0
-
-    @property
-    def duration(self) -> float:
-        """Planned duration T [s] of the current segment (without waiting)."""
-        return 0.0 if self._plan is None else self._plan.duration
-
-    @property
-    def planned_time(self) -> float:
-        """Planned time tau [s] elapsed in the segment (stops while waiting)."""
-        return 0.0 if self._plan is None else self._plan.tau
-
-    @property
-    def waiting(self) -> bool:
-        """Whether the last call paused progress."""
-        return self._plan is not None and self._plan.waiting
-
-    @property
-    def segment(self) -> int:
-        """Index of the current segment (0 for the first), -1 before any."""
-        return self._seg
-
-    @property
-    def perceived_lengths(self) -> tuple[float, float]:
-        """(length [m], total rotation [rad]) of the current perceived path."""
-        return (0.0, 0.0) if self._path is None else self._path.lengths
 
     @property
     def intended(self) -> Pose | None:

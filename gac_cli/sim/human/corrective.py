@@ -59,6 +59,7 @@ from gac_cli.sim.human.perception import PerceivedPath, Travel, offset_weight
 from gac_cli.sim.human.plan import (
     WAIT_LEVER_M,
     DelayedVerdict,
+    PlannedSegments,
     VoluntaryProgress,
     minimum_jerk,
     planned_duration,
@@ -103,7 +104,7 @@ def lags(e: Error, travel: Travel, wait_p: float, wait_r: float) -> bool:
     return e[0] * tx + e[1] * ty + e[2] * tz > wait_p or e[3] * ax + e[4] * ay + e[5] * az > wait_r
 
 
-class CorrectiveOperator:
+class CorrectiveOperator(PlannedSegments):
     """A person's hand on the tool: ``wrench(t, tool, tool_velocity)`` every ``dt`` [s].
 
     Implements :class:`gac_cli.sim.human.base.Operator`; knows nothing of the
@@ -421,36 +422,6 @@ class CorrectiveOperator:
     def abandoned(self) -> bool:
         """The person has given up (and lets go of the tool)."""
         return self._watch.abandoned
-
-    @property
-    def progress(self) -> float:
-        """u in [0, 1] of the current segment."""
-        return 0.0 if self._plan is None else self._plan.u
-
-    @property
-    def finished_plan(self) -> bool:
-        """The plan has reached u = 1."""
-        return self._plan is not None and self._plan.u >= 1.0
-
-    @property
-    def duration(self) -> float:
-        """Planned duration T [s] of the current segment (without waiting)."""
-        return 0.0 if self._plan is None else self._plan.duration
-
-    @property
-    def waiting(self) -> bool:
-        """Whether the last call paused progress."""
-        return self._plan is not None and self._plan.waiting
-
-    @property
-    def segment(self) -> int:
-        """Index of the current segment (0 for the first), -1 before any."""
-        return self._seg
-
-    @property
-    def perceived_lengths(self) -> tuple[float, float]:
-        """(length [m], total rotation [rad]) of the current perceived path."""
-        return (0.0, 0.0) if self._path is None else self._path.lengths
 
     @property
     def intended(self) -> Pose | None:

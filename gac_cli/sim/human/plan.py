@@ -25,7 +25,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from gac_cli.sim.human.perception import Travel
+from gac_cli.sim.human.perception import PerceivedPath, Travel
 from gac_cli.sim.human.rotations import Quat, Vec3, rotvec_between
 
 MIN_DURATION_S = 0.5  # shortest planned movement (degenerate, zero-length segments)
@@ -110,3 +110,51 @@ class VoluntaryProgress:
         self._t_prev = t
         self.u = minimum_jerk(self.tau / self.duration)
         return self.u
+
+
+class PlannedSegments:
+    """What an operator that follows one :class:`VoluntaryProgress` plan per segment reports of it.
+
+    The base of :class:`~gac_cli.sim.human.compliant.CompliantOperator` and
+    :class:`~gac_cli.sim.human.corrective.CorrectiveOperator`: both keep the
+    segment's index, its perceived path and its plan in these attributes.
+    """
+
+    _seg: int  #: index of the current segment, -1 before any
+    _path: PerceivedPath | None  #: the current segment's perceived path
+    _plan: VoluntaryProgress | None  #: and its progress
+
+    @property
+    def progress(self) -> float:
+        """u in [0, 1] of the current segment."""
+        return 0.0 if self._plan is None else self._plan.u
+
+    @property
+    def finished_plan(self) -> bool:
+        """The plan has reached u = 1 (the true goal and settling are the simulator's to check)."""
+        return self._plan is not None and self._plan.u >= 1.0
+
+    @property
+    def duration(self) -> float:
+        """Planned duration T [s] of the current segment (without waiting)."""
+        return 0.0 if self._plan is None else self._plan.duration
+
+    @property
+    def planned_time(self) -> float:
+        """Planned time tau [s] elapsed in the segment (stops while waiting)."""
+        return 0.0 if self._plan is None else self._plan.tau
+
+    @property
+    def waiting(self) -> bool:
+        """Whether the last call paused progress."""
+        return self._plan is not None and self._plan.waiting
+
+    @property
+    def segment(self) -> int:
+        """Index of the current segment (0 for the first), -1 before any."""
+        return self._seg
+
+    @property
+    def perceived_lengths(self) -> tuple[float, float]:
+        """(length [m], total rotation [rad]) of the current perceived path."""
+        return (0.0, 0.0) if self._path is None else self._path.lengths
