@@ -173,6 +173,20 @@ class Controller(ABC):
 
     def control(self, t: float, q: Array, qdot: Array, wrench: Array) -> Array:
         """The law of one cycle from a plausible sample: Remark 3's ``J^T uT - Dq qdot + g`` by default."""
+        cycle = self._nearest(q, qdot)
+        if cycle is None:
+            return self._stop_torque(q, qdot)
+        pose, jac, v, sol = cycle
+        u = self.task_wrench(pose, v, sol)
+        self.info = self._info(pose, v, sol.sigma, sol.psi, u, sol.position_error_m, sol.angle_error_rad)
+        return self._joint_torque(jac, u, q, qdot)
+
+    def _nearest(self, q: Array, qdot: Array) -> tuple[Pose, Array, Array, Any] | None:
+        """The cycle's tool pose, Jacobian, twist ``v = J qdot`` [m/s, rad/s] and nearest pose (33).
+
+        None when the nearest-pose solve failed: the cycle is flagged
+        ``SOLVER`` and its info recorded, and the caller stops safely.
+        """
         pose, jac = self.robot.kinematics(q)
         v = jac @ qdot
         if self.tracker is None:
@@ -181,9 +195,11 @@ class Controller(ABC):
         if not sol.success:
             self._flags |= Flag.SOLVER
             self.info = self._info(pose, v, sol.sigma, math.nan, np.zeros(6))
-            return self._stop_torque(q, qdot)
-        u = self.task_wrench(pose, v, sol)
-        self.info = self._info(pose, v, sol.sigma, sol.psi, u, sol.position_error_m, sol.angle_error_rad)
+            return None
+        return pose, jac, v, sol
+
+    def _joint_torque(self, jac: Array, u: Array, q: Array, qdot: Array) -> Array:
+        """Remark 3: ``tau = J^T uT + g(q) - Dq qdot`` [Nm] (the joint damping where it is on)."""
         tau = jac.T @ u + self.robot.gravity(q)
         if self._joint_damping:
             tau -= self.Dq * qdot

@@ -101,15 +101,10 @@ class GACController(Controller):
 
     def control(self, t: float, q: Array, qdot: Array, wrench: Array) -> Array:
         """One cycle: the safe law, or (17) exactly with ``safety`` off."""
-        pose, jac = self.robot.kinematics(q)
-        v = jac @ qdot
-        if self.tracker is None:
-            raise RuntimeError("start_phase() must be called before command()")
-        sol = self.tracker.update(pose)
-        if not sol.success:
-            self._flags |= Flag.SOLVER
-            self.info = self._info(pose, v, sol.sigma, math.nan, np.zeros(6))
+        cycle = self._nearest(q, qdot)
+        if cycle is None:
             return self._stop_torque(q, qdot)
+        pose, jac, v, sol = cycle
         psi = float(sol.psi)
         if not self.safety:
             if not psi < 1.0:  # (17) is undefined outside the tube
@@ -120,10 +115,7 @@ class GACController(Controller):
             u = self.task_wrench(pose, v, sol)
             self.info = self._info(pose, v, sol.sigma, psi, u, sol.position_error_m, sol.angle_error_rad)
             self._V = 0.5 * self.k * math.log1p(-psi) ** 2
-            tau = jac.T @ u + self.robot.gravity(q)
-            if self._joint_damping:
-                tau -= self.Dq * qdot
-            return tau
+            return self._joint_torque(jac, u, q, qdot)
         return self._safe(q, qdot, wrench, pose, jac, v, sol)
 
     def _safe(self, q: Array, qdot: Array, wrench: Array, pose: Pose, jac: Array, v: Array, sol: Any) -> Array:
