@@ -10,8 +10,13 @@ Prints, in one run on this machine:
    phase's start every time the recording ends), for gac (the safe law),
    gac-paper, gc and dc. Also the time of one evaluation of the task's
    packed function;
-2. **the Python binding**: the same per call through ctypes (writing q, qdot
-   and the wrenches into the input struct, one call, copying the torque out);
+   And, as the machine's own tail, the same number of timed pieces of
+   fixed work (30 evaluations of the task function, about one step's time):
+   where their p99.99 and maximum match the steps', the tail is the
+   machine's (interrupts, other processes), not the code's;
+2. **the Python binding**: the same per call through ctypes (writing
+   ``[q; qdot; wrench_ext; wrench_contact]`` into the input struct through
+   one view, ``ctx.measured``; one call; copying the torque out);
 3. **the iteration bound**: the evaluations of the task function one step
    may make (``NAME_MAX_EVALUATIONS``), that many times the evaluation's
    time (the worst case), and the most Newton iterations seen;
@@ -59,12 +64,13 @@ static int cmp(const void* a, const void* b) {
   return x < y ? -1 : (x > y ? 1 : 0);
 }
 
-/* argv: states.bin rows calls controller safety use_q */
+/* argv: states.bin rows calls controller safety use_q [fixed: also time fixed work, printed first] */
 int main(int argc, char** argv) {
   FILE* f;
   long rows, calls, k, r, i;
   int controller, safety, use_q, max_it = 0;
-  double *data, *dt_ns, t0, t1;
+  double *data, *dt_ns, t0, t1, first_max = 0.0, first_sum = 0.0;
+  long n_first = 0;
   const int W = 2 * @UP@_NQ + 12 + 7 + 6 * @UP@_NQ + @UP@_NQ * @UP@_NQ + @UP@_NQ; /* q qdot wext wcon p Q J M g */
   @NAME@_params prm;
   @NAME@_ctx* ctx = malloc(sizeof(@NAME@_ctx));
@@ -105,9 +111,36 @@ int main(int argc, char** argv) {
     else @NAME@_step(ctx, &in, &out);
     t1 = now_ns();
     dt_ns[k] = t1 - t0;
+    if (r == 0) { /* the first step of a phase (its start-up search): also reported on its own */
+      first_sum += t1 - t0;
+      ++n_first;
+      if (t1 - t0 > first_max) first_max = t1 - t0;
+    }
     if (out.iterations > max_it) max_it = out.iterations;
   }
   qsort(dt_ns, (size_t)calls, sizeof(double), cmp);
+  if (argc > 7 && atoi(argv[7])) {
+    /* the machine's own tail: the same number of timed pieces of FIXED work (30 evaluations of the task
+       function, about a step's time, no branches that depend on the data) */
+    double z[@UP@_Z_SIZE], o[@UP@_OUT_SIZE], w[@UP@_SZ_W], s = 0.0, *fx = malloc(sizeof(double) * (size_t)calls);
+    long long iw[@UP@_SZ_IW];
+    long over = 0;
+    int j;
+    for (i = 0; i < @UP@_Z_SIZE; ++i) z[i] = 0.01 * (double)i;
+    for (i = 0; i < 7; ++i) z[@NAME@_phases[0].m + 7 + i] = anchor[i];
+    for (k = 0; k < calls; ++k) {
+      t0 = now_ns();
+      for (j = 0; j < 30; ++j) { @NAME@_phases[0].eval(z, o, iw, w); s += o[0]; }
+      t1 = now_ns();
+      fx[k] = t1 - t0;
+    }
+    qsort(fx, (size_t)calls, sizeof(double), cmp);
+    for (k = 0; k < calls; ++k) over += fx[k] > 25000.0;
+    printf("{\"median_ns\": %.1f, \"p99_ns\": %.1f, \"p9999_ns\": %.1f, \"max_ns\": %.1f, \"over_25us\": %ld, "
+           "\"check\": %g}\n", fx[calls / 2], fx[(long)(0.99 * (double)calls)], fx[(long)(0.9999 * (double)calls)],
+           fx[calls - 1], over, s);
+    free(fx);
+  }
   {
     double z[@UP@_Z_SIZE], o[@UP@_OUT_SIZE], w[@UP@_SZ_W], s = 0.0;
     long long iw[@UP@_SZ_IW];
@@ -120,9 +153,10 @@ int main(int argc, char** argv) {
     long over = 0;
     for (i = 0; i < calls; ++i) over += dt_ns[i] > 25000.0;
     printf("{\"median_ns\": %.1f, \"p99_ns\": %.1f, \"p9999_ns\": %.1f, \"max_ns\": %.1f, \"over_25us\": %ld, "
-           "\"max_iterations\": %d, \"eval_ns\": %.2f, \"check\": %g}\n",
+           "\"max_iterations\": %d, \"eval_ns\": %.2f, \"first_steps\": %ld, \"first_mean_ns\": %.1f, "
+           "\"first_max_ns\": %.1f, \"check\": %g}\n",
            dt_ns[calls / 2], dt_ns[(long)(0.99 * (double)calls)], dt_ns[(long)(0.9999 * (double)calls)],
-           dt_ns[calls - 1], over, max_it, (t1 - t0) / (double)n, s);
+           dt_ns[calls - 1], over, max_it, (t1 - t0) / (double)n, n_first, first_sum / (double)n_first, first_max, s);
   }
   free(data); free(dt_ns); free(ctx);
   return 0;
@@ -168,18 +202,21 @@ def c_step_times(task_name: str, sources, rows: np.ndarray, anchor: np.ndarray, 
         for label, controller, safety in (("gac", 0, -1), ("gac-paper", 0, 0), ("gc", 1, -1), ("dc", 2, -1)):
             for use_q in (1, 0):
                 args = [str(exe), str(blob), str(len(rows)), str(calls), str(controller), str(safety), str(use_q)]
-                res = subprocess.run(args, check=True, capture_output=True, text=True)
-                out[f"{label} {'step_q' if use_q else 'step'}"] = json.loads(res.stdout)
+                first = not out
+                res = subprocess.run([*args, "1" if first else "0"], check=True, capture_output=True, text=True)
+                lines = res.stdout.splitlines()
+                if first:  # the fixed work's line comes first
+                    fixed = json.loads(lines.pop(0))
+                out[f"{label} {'step_q' if use_q else 'step'}"] = json.loads(lines[0])
+        out["fixed work (machine)"] = fixed
     return out
 
 
 def binding_times(lib, states_rows: np.ndarray, anchor: np.ndarray, calls: int, nq: int) -> dict:
-    """Per call through ctypes: write q, qdot and the wrenches, call step_q, copy tau_total out."""
+    """Per call through ctypes: write [q; qdot; wrenches] (``ctx.measured``, one write), call step_q, copy tau_total."""
     ctx = lib.context(lib.params("gac"))
-    q, qd, we, wc = ctx.q, ctx.qdot, ctx.wrench_ext, ctx.wrench_contact
-    step, tau = ctx.step_q, ctx.tau_total
-    rows = [(r[:nq].copy(), r[nq : 2 * nq].copy(), r[2 * nq : 2 * nq + 6].copy(), r[2 * nq + 6 : 2 * nq + 12].copy())
-            for r in states_rows]  # fmt: skip
+    measured, step, tau = ctx.measured, ctx.step_q, ctx.tau_total
+    rows = [r[: 2 * nq + 12].copy() for r in states_rows]  # [q; qdot; wrench_ext; wrench_contact]
     times = np.empty(calls)
     clock = time.perf_counter_ns
     n = len(rows)
@@ -187,14 +224,10 @@ def binding_times(lib, states_rows: np.ndarray, anchor: np.ndarray, calls: int, 
         if k % n == 0:
             ctx = lib.context(lib.params("gac"))
             ctx.start_phase(0, anchor)
-            q, qd, we, wc = ctx.q, ctx.qdot, ctx.wrench_ext, ctx.wrench_contact
-            step, tau = ctx.step_q, ctx.tau_total
-        a, b, c, e = rows[k % n]
+            measured, step, tau = ctx.measured, ctx.step_q, ctx.tau_total
+        row = rows[k % n]
         t0 = clock()
-        q[:] = a
-        qd[:] = b
-        we[:] = c
-        wc[:] = e
+        measured[:] = row
         step()
         tau.copy()
         times[k] = clock() - t0
@@ -322,19 +355,24 @@ def main() -> None:
         "max_newton_iterations": sources.max_iterations,
         "eval_ns": ev,
         "worst_case_us": sources.max_evaluations * ev / 1000.0,
-        "max_iterations_seen": max(v["max_iterations"] for v in report["c_step"].values()),
+        "max_iterations_seen": max(v.get("max_iterations", 0) for v in report["c_step"].values()),
     }
     report["whole_runs"] = whole_runs(args.repeats)
     if args.json:
         print(json.dumps(report, indent=2))
         return
     print(f"C step ({args.task}, {args.calls} calls replaying a recorded {len(rows)}-cycle GAC run), us:")
-    print(f"  {'':18s} {'median':>8s} {'p99':>8s} {'p99.99':>8s} {'max':>9s} {'> 25 us':>8s}")
+    print(f"  {'':20s} {'median':>8s} {'p99':>8s} {'p99.99':>8s} {'max':>9s} {'> 25 us':>8s}  first step of a phase")
     for k, v in report["c_step"].items():
-        print(f"  {k:18s} {v['median_ns'] / 1e3:8.3f} {v['p99_ns'] / 1e3:8.3f} {v['p9999_ns'] / 1e3:8.2f} "
-              f"{v['max_ns'] / 1e3:9.1f} {v['over_25us']:8d}")  # fmt: skip
+        first = (
+            f"  mean {v['first_mean_ns'] / 1e3:.2f}, max {v['first_max_ns'] / 1e3:.1f} ({v['first_steps']})"
+            if "first_steps" in v
+            else ""
+        )
+        print(f"  {k:20s} {v['median_ns'] / 1e3:8.3f} {v['p99_ns'] / 1e3:8.3f} {v['p9999_ns'] / 1e3:8.2f} "
+              f"{v['max_ns'] / 1e3:9.1f} {v['over_25us']:8d}{first}")  # fmt: skip
     b = report["binding"]
-    print(f"Python binding (gac step_q, write q/qdot/wrenches + call + copy tau), us: median {b['median_ns'] / 1e3:.3f}, "
+    print(f"Python binding (gac step_q: write [q; qdot; wrenches] in one view + call + copy tau), us: median {b['median_ns'] / 1e3:.3f}, "
           f"p99 {b['p99_ns'] / 1e3:.3f}, max {b['max_ns'] / 1e3:.1f}")  # fmt: skip
     bd = report["bound"]
     print(f"iteration bound: {bd['max_evaluations_per_step']} evaluations of the task function per step "

@@ -331,6 +331,25 @@ def test_non_unit_quaternion_is_bad_input_and_the_last_good_sample_is_used():
     np.testing.assert_allclose(ctx.tau_total, good, rtol=0, atol=1e-9)
 
 
+def test_measured_view_is_the_four_input_fields():
+    """``ctx.measured`` (one write per cycle) is the same memory as q, qdot, wrench_ext, wrench_contact."""
+    task = library_task("cutting")
+    robot = RobotModel.load("lwr4", task.tool)
+    q0 = np.radians(task.spec.robot.q0_deg)
+    x0 = robot.fk(q0)
+    lib = exported("cutting", with_kinematics=True)
+    a, b = lib.context(lib.params("gac")), lib.context(lib.params("gac"))
+    row = np.concatenate((q0, np.full(7, 0.01), np.arange(6.0), np.zeros(6)))
+    a.measured[:] = row
+    b.q[:], b.qdot[:], b.wrench_ext[:], b.wrench_contact[:] = row[:7], row[7:14], row[14:20], row[20:]
+    for view, part in ((a.q, row[:7]), (a.qdot, row[7:14]), (a.wrench_ext, row[14:20]), (a.wrench_contact, row[20:])):
+        np.testing.assert_array_equal(view, part)
+    for ctx in (a, b):
+        ctx.start_phase(0, np.concatenate((x0.p, x0.Q)))
+        assert ctx.step_q() == 0
+    np.testing.assert_array_equal(a.tau_total, b.tau_total)
+
+
 # --------------------------------------------------------------------------- the files
 
 

@@ -204,7 +204,8 @@ class CContext:
 
     Attributes (numpy views of the input struct, write into them): ``q``,
     ``qdot``, ``wrench_ext``, ``wrench_contact``, ``p``, ``Q``, ``J``,
-    ``M``, ``g``; ``input.t``. ``output`` is the output struct; ``tau``,
+    ``M``, ``g``; ``input.t``; ``measured``, the first four as one view
+    (``[q; qdot; wrench_ext; wrench_contact]``, 2 nq + 12 doubles). ``output`` is the output struct; ``tau``,
     ``tau_total`` ... are numpy views of it (read them before the next step).
     """
 
@@ -232,6 +233,12 @@ class CContext:
             view(i.wrench_contact),
         )
         self.p, self.Q, self.J, self.M, self.g = view(i.p), view(i.Q), view(i.J), view(i.M), view(i.g)
+        In = type(i)
+        n_measured = 2 * lib.nq + 12
+        if In.wrench_contact.offset + 48 - In.q.offset != 8 * n_measured:  # pragma: no cover (C99 packs doubles)
+            raise GacError(f"{lib.name}_input: q ... wrench_contact are not contiguous")
+        #: q, qdot, wrench_ext, wrench_contact as one view of the input struct: one write per cycle
+        self.measured = np.frombuffer(memoryview(i).cast("B"), dtype=np.float64, count=n_measured, offset=In.q.offset)
         self.tau, self.tau_total, self.u = view(o.tau), view(o.tau_total), view(o.u)
         n_doubles = sum(n for _, n in lib.output_doubles())
         start = type(o).t.offset
