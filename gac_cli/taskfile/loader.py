@@ -18,6 +18,7 @@ from pydantic import BaseModel, ValidationError
 
 from gac_cli.errors import Location, Problem, TaskFileError
 from gac_cli.taskfile.reading import (
+    MAX_DEPTH,
     BoundedComposer,
     FileReadError,
     Yaml12Constructor,
@@ -154,6 +155,8 @@ def parse_yaml(text: str, file: str) -> tuple[Any, SourceMap]:
         ):
             context += f" (begun at line {cm.line + 1}, column {cm.column + 1})"
         msg = " ".join(m for m in (context, str(exc.problem) if exc.problem else "") if m) or str(exc)
+        if "nesting depth" in msg:  # libyaml's own limit (PyYAML >= 6.0.4 wheels) can come before the composer's
+            msg = f"collections nested deeper than the YAML parser allows (at most {MAX_DEPTH} levels are accepted): {msg}"
         raise TaskFileError([Problem(f"invalid YAML: {msg}", Location(file, line, col, ""))]) from None
     except yaml.YAMLError as exc:  # pragma: no cover - unmarked YAML errors are rare
         raise TaskFileError([Problem(f"invalid YAML: {exc}", Location(file, 1, 1, ""))]) from None
