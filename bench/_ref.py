@@ -11,6 +11,7 @@ reference and the current code are timed back to back.
 
 from __future__ import annotations
 
+import argparse
 import os
 import subprocess
 import sys
@@ -45,3 +46,25 @@ def run_at_revision(rev: str, script: str, args: list[str], script_from_current:
         if proc.returncode != 0:
             raise RuntimeError(f"{script} at {rev} failed ({proc.returncode}):\n{proc.stderr[-3000:]}")
         return proc.stdout
+
+
+def add_run_options(ap: argparse.ArgumentParser) -> None:
+    """The options of a run that bench scripts share: the reference's controller name, operator and delay."""
+    ap.add_argument("--reference-controller", help="the controller's name in the reference (e.g. gac for gac-paper)")
+    ap.add_argument(
+        "--reference-options",
+        action="store_true",
+        help="pass --operator/--delay to the reference too (when it has them; older revisions have neither)",
+    )
+    ap.add_argument("--operator", help="operator model (default: the package's default)")
+    ap.add_argument("--delay", type=int, help="actuation delay in cycles (default: the package's, FRI: 1)")
+
+
+def run_options(args: argparse.Namespace) -> dict[str, object]:
+    """The ``simulate()`` keywords of :func:`add_run_options`'s options (``operator``, ``delay_cycles``)."""
+    options: dict[str, object] = {}
+    if args.operator:
+        options["operator"] = args.operator
+    if args.delay is not None:
+        options["delay_cycles"] = args.delay
+    return options

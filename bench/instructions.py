@@ -35,6 +35,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+from _ref import add_run_options, run_options  # bench/ is the script's folder, first on sys.path
+
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 
@@ -86,24 +88,13 @@ def main() -> None:
     ap.add_argument("--task", default="cutting")
     ap.add_argument("--controller", default="gac")
     ap.add_argument("--reference", metavar="REV", help="also count this git revision")
-    ap.add_argument("--reference-controller", help="the controller's name in the reference (e.g. gac for gac-paper)")
-    ap.add_argument(
-        "--reference-options",
-        action="store_true",
-        help="pass --operator/--delay to the reference too (when it has them; older revisions have neither)",
-    )
-    ap.add_argument("--operator", help="operator model (default: the package's default)")
-    ap.add_argument("--delay", type=int, help="actuation delay in cycles (default: the package's, FRI: 1)")
+    add_run_options(ap)
     ap.add_argument("--short", type=float, default=0.5, help="length of the short run, s")
     ap.add_argument("--long", type=float, default=2.0, help="length of the long run, s (the run must not end earlier)")
     args = ap.parse_args()
     if shutil.which("valgrind") is None:
         sys.exit("valgrind is not installed (apt-get install valgrind)")
-    options: dict[str, object] = {}
-    if args.operator:
-        options["operator"] = args.operator
-    if args.delay is not None:
-        options["delay_cycles"] = args.delay
+    options = run_options(args)
     current = per_cycle(ROOT, args, args.controller, options)
     what = ", ".join(f"{k}={v}" for k, v in options.items())
     print(f"current: {args.task}/{args.controller} {what}: {current / 1e3:.1f} k instructions per cycle")

@@ -23,6 +23,8 @@ import sys
 import time
 from pathlib import Path
 
+from _ref import add_run_options, run_options  # bench/ is the script's folder, first on sys.path
+
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
@@ -101,25 +103,14 @@ def main() -> None:
     ap.add_argument("--controller", default="gac")
     ap.add_argument("--repeats", type=int, default=5, help="runs; the fastest is reported (the machine is shared)")
     ap.add_argument("--reference", metavar="REV", help="also measure this git revision, in the same bench run")
-    ap.add_argument("--reference-controller", help="the controller's name in the reference (e.g. gac for gac-paper)")
-    ap.add_argument(
-        "--reference-options",
-        action="store_true",
-        help="pass --operator/--delay to the reference too (when it has them; older revisions have neither)",
-    )
-    ap.add_argument("--operator", help="operator model (default: the package's default)")
-    ap.add_argument("--delay", type=int, help="actuation delay in cycles (default: the package's, FRI: 1)")
+    add_run_options(ap)
     ap.add_argument("--json", action="store_true", help="print the measurement(s) as JSON only")
     args = ap.parse_args()
     try:
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})  # one core
     except (AttributeError, OSError):
         pass
-    options: dict[str, object] = {}
-    if args.operator:
-        options["operator"] = args.operator
-    if args.delay is not None:
-        options["delay_cycles"] = args.delay
+    options = run_options(args)
     current = measure(args.task, args.controller, args.repeats, **options)
     out = {"current": current}
     if args.reference:
