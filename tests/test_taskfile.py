@@ -303,3 +303,18 @@ def test_every_registered_primitive_has_a_builder() -> None:
     assert list(positions.BUILDERS) and set(positions.BUILDERS) == set(POSITIONS) == set(POSITION_WRAPPERS)
     assert list(orientations.BUILDERS) and set(orientations.BUILDERS) == set(ORIENTATIONS) == set(ORIENTATION_WRAPPERS)
     assert POSITION_WRAPPERS["axis_arc"].__name__ == "AxisArcPosition"
+
+
+@pytest.mark.parametrize(
+    ("text", "line", "kind"),
+    [
+        ("? name: true\ndescription: x\n", 1, "mapping"),  # found by tests/test_fuzz.py: a key that is a mapping
+        ("name: t\nphases:\n  - ? [a, b]\n    : 1\n", 3, "sequence"),
+    ],
+)
+def test_a_key_that_is_a_collection_is_a_located_error(text: str, line: int, kind: str) -> None:
+    """``? {..}`` and ``? [..]`` keys (no field has such a name) are errors at the key, not a crash."""
+    with pytest.raises(TaskFileError) as exc:
+        parse_yaml(text, "k.yaml")
+    (p,) = exc.value.problems
+    assert p.location.line == line and "a key must be a name" in p.message and p.message.endswith(kind)

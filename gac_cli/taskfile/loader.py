@@ -63,32 +63,39 @@ def _walk(
     path: PathKey,
     marks: dict[PathKey, tuple[int, int]],
     dups: list[tuple[PathKey, yaml.Node, yaml.Node]] | None = None,
+    complex_keys: list[tuple[PathKey, yaml.Node]] | None = None,
 ) -> None:
     """Record the position of every value; a block mapping or sequence stands at its key's line.
 
     Scalars are marked where the value starts (expression columns count from
     there); collections where their key is, which is the line a reader looks
     at for an error about the whole mapping ("required field is missing").
-    Duplicate keys are collected in ``dups`` as (path, key, first key).
+    Duplicate keys are collected in ``dups`` as (path, key, first key), keys
+    that are collections (``? [a, b]``, ``? {a: 1}``: no field has such a
+    name) in ``complex_keys`` as (path, key), and not walked into.
     """
     marks.setdefault(path, (node.start_mark.line + 1, node.start_mark.column + 1))
     if isinstance(node, yaml.MappingNode):
         seen: dict[Any, yaml.Node] = {}
         for key, value in node.value:
+            if not isinstance(key, yaml.ScalarNode):
+                if complex_keys is not None:
+                    complex_keys.append((path, key))
+                continue
             k = key.value
-            if dups is not None and isinstance(key, yaml.ScalarNode):
+            if dups is not None:
                 if k in seen:
                     dups.append((path + (k,), key, seen[k]))
                     continue
                 seen[k] = key
             if isinstance(value, (yaml.MappingNode, yaml.SequenceNode)):
                 marks[path + (k,)] = (key.start_mark.line + 1, key.start_mark.column + 1)
-            _walk(value, path + (k,), marks, dups)
+            _walk(value, path + (k,), marks, dups, complex_keys)
             # a key's own position is more useful for "unknown key" errors
             marks[path + (k, "__key__")] = (key.start_mark.line + 1, key.start_mark.column + 1)
     elif isinstance(node, yaml.SequenceNode):
         for i, item in enumerate(node.value):
-            _walk(item, path + (i,), marks, dups)
+            _walk(item, path + (i,), marks, dups, complex_keys)
 
 
 class _UniqueKeys:
@@ -129,8 +136,20 @@ def parse_yaml(text: str, file: str) -> tuple[Any, SourceMap]:
         finally:
             loader.dispose()
         dups: list[tuple[PathKey, yaml.Node, yaml.Node]] = []
+        complex_keys: list[tuple[PathKey, yaml.Node]] = []
         if node is not None:
-            _walk(node, (), smap.marks, dups)
+            _walk(node, (), smap.marks, dups, complex_keys)
+        if complex_keys:
+            raise TaskFileError(
+                [
+                    Problem(
+                        "invalid YAML: a key must be a name (a plain scalar such as 'name:'), not a "
+                        + ("sequence" if isinstance(key, yaml.SequenceNode) else "mapping"),
+                        Location(file, key.start_mark.line + 1, key.start_mark.column + 1, format_path(path)),
+                    )
+                    for path, key in complex_keys
+                ]
+            )
         if dups:
             raise TaskFileError(
                 [
