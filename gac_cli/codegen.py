@@ -54,7 +54,9 @@ from gac_cli.errors import UnknownNameError
 log = logging.getLogger("gac.codegen")
 
 BACKENDS = ("compiled", "casadi")
-CFLAGS = ("-O2", "-shared", "-fPIC")
+#: no fused multiply-adds: the C code must give the bits of the same operations in Python (tests compare them);
+#: x86-64's baseline has no FMA anyway, aarch64's has, and GCC fuses by default outside ISO C mode
+CFLAGS = ("-O2", "-ffp-contract=off", "-shared", "-fPIC")
 
 _lock = threading.Lock()
 _libraries: dict[str, tuple[Any, str]] = {}  # library path -> (ctypes library or None, path or why not)

@@ -548,6 +548,10 @@ def test_tracker_cycle_in_c_equals_the_python_glue(path, index):
         np.testing.assert_array_equal(a.x, b.x)
         if a.success:
             assert a.psi == b.psi and a.iterations == b.iterations
+            # the errors of (33) are computed in C on the native path, in Python on the other: the same bits
+            assert a.position_error_m == b.position_error_m and a.angle_error_rad == b.angle_error_rad
             np.testing.assert_array_equal(a.error, b.error)
+            np.testing.assert_array_equal(a.pd, b.pd)
+            np.testing.assert_array_equal(a.Qd, b.Qd)
     np.testing.assert_array_equal(native.sigma, glue.sigma)
     np.testing.assert_array_equal(native.Qd, glue.Qd)

@@ -66,6 +66,8 @@ def tracker_state_type(m: int) -> type[ctypes.Structure]:
                 ("qd", ctypes.c_double * 4),
                 ("lo", vec),
                 ("hi", vec),
+                ("position_error", ctypes.c_double),
+                ("angle_error", ctypes.c_double),
                 ("tol", ctypes.c_double),
                 ("max_it", ctypes.c_int),
                 ("iters", ctypes.c_int),

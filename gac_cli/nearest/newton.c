@@ -306,8 +306,9 @@ CASADI_SYMBOL_EXPORT int gac_newton(casadi_real* z, casadi_real* out, casadi_int
    (status 4, nothing else changes); the window [max(lo, s - alpha), min(hi, s + alpha)] (11) goes into
    state->lo/hi; the projected Newton runs from sigma_prev. Status: 0 converged, 3 nearly converged
    at the iteration limit (both: out holds eval_fun at sigma* = z[0:m], and sigma and qd are updated
-   to sigma* and Qd(sigma*) for the next cycle), 1 psi or its gradient not finite, 2 no convergence,
-   4 the pose is not finite, 5 psi is not finite at the solution (1, 2, 4, 5 keep sigma and qd).
+   to sigma* and Qd(sigma*) for the next cycle, and position_error and angle_error are those of (33)
+   at sigma*), 1 psi or its gradient not finite, 2 no convergence, 4 the pose is not finite, 5 psi is
+   not finite at the solution, 6 sigma* is outside the window (1, 2, 4, 5, 6 keep sigma and qd).
    One argument, so the ctypes call costs no argument conversion. */
 typedef struct {
   casadi_real* z;
@@ -318,6 +319,7 @@ typedef struct {
   double sigma[GAC_M];                                /* sigma_prev (the previous cycle's sigma*) */
   double qd[4];                                       /* Qd(sigma_prev): the sign reference */
   double lo[GAC_M], hi[GAC_M];                        /* out: the window of this cycle */
+  double position_error, angle_error;                 /* out: |p - pd(sigma*)| [m], angle(Q, Qd(sigma*)) [rad] */
   double tol;
   int max_it;
   int iters; /* out */
@@ -340,8 +342,18 @@ CASADI_SYMBOL_EXPORT int gac_track(gac_tracker* t) {
   }
   status = gac_newton(t->z, t->out, t->iw, t->w, t->lo, t->hi, t->tol, t->max_it, &t->iters);
   if (status != 0 && status != 3) return status;
+  for (i = 0; i < m; ++i)
+    if (!(t->lo[i] <= t->z[i] && t->z[i] <= t->hi[i])) return 6; /* sigma* outside the window (NaN too) */
   if (!isfinite(t->out[0])) return 5;
   for (i = 0; i < m; ++i) t->sigma[i] = t->z[i];
   for (i = 0; i < 4; ++i) t->qd[i] = t->out[1 + m + m * m + 3 + i]; /* Qd in EvalLayout: after psi, g, H, pd */
+  {
+    /* the errors of (33) from e* = [p - pd; JQd^T (Q - Qd)] (EvalLayout: after Qd), operation for operation
+       as NearestPoseTracker._package computes them in Python */
+    const casadi_real* e = t->out + 1 + m + m * m + 7;
+    double eta = fabs(x[3] * t->qd[0] + x[4] * t->qd[1] + x[5] * t->qd[2] + x[6] * t->qd[3]);
+    t->position_error = sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]);
+    t->angle_error = 2.0 * atan2(sqrt(e[3] * e[3] + e[4] * e[4] + e[5] * e[5]), eta);
+  }
   return status;
 }

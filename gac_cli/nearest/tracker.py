@@ -43,7 +43,7 @@ from gac_cli.pose import Pose
 from gac_cli.task.model import PhaseModel
 
 TRACKER_SOLVERS = ("auto", "closed", "fast", "ipopt")
-TRACK_POSE_NOT_FINITE, TRACK_PSI_NOT_FINITE = 4, 5  #: gac_track's own statuses (newton.c)
+TRACK_POSE_NOT_FINITE, TRACK_PSI_NOT_FINITE, TRACK_LEFT_WINDOW = 4, 5, 6  #: gac_track's own statuses (newton.c)
 
 
 def resolve_solver(phase: PhaseModel, solver: str | None) -> str:
@@ -251,24 +251,37 @@ class NearestPoseTracker:
     def _update_native(self, pose: Pose) -> NearestPoseSolution:
         """One cycle of the fast solver in C (``gac_track``): the same steps as :meth:`update`'s Python path.
 
-        Structural speed-up: the pose check, sign flip, window and Newton are one
-        ctypes call without argument conversion, ~3 us less glue per cycle.
+        Structural speed-up: the pose check, sign flip, window, Newton and the
+        errors of (33) are one ctypes call without argument conversion; the
+        solution is then one copy of the evaluator's output (pd, Qd, e*) and
+        two of its input (sigma*, the pose as used), ~6 us less glue per cycle
+        than converting each field.
         """
         m, ev = self.m, self.evaluator
         z = ev.z_np
         z[m : m + 3] = pose.p
         z[m + 3 : m + 7] = pose.Q
         status = self._track()  # type: ignore[misc]
-        x = ev.z[m : m + 7]  # as used: Q flipped to the sign of the previous Qd
-        if status == TRACK_POSE_NOT_FINITE:
-            return self._failure(0, f"the pose is not finite: {x}", x)
         st = ev.tracker_state
-        if status == TRACK_PSI_NOT_FINITE:
-            return self._failure(st.iters, "psi is not finite at the solution", x)
         if status not in (0, 3):
+            x = ev.z[m : m + 7]  # as used: Q flipped to the sign of the previous Qd
+            if status == TRACK_POSE_NOT_FINITE:
+                return self._failure(0, f"the pose is not finite: {x}", x)
+            if status == TRACK_LEFT_WINDOW:
+                return self._failure(st.iters, f"sigma {ev.z[0:m]} left the window [{st.lo[:]}, {st.hi[:]}]", x)
+            if status == TRACK_PSI_NOT_FINITE:
+                return self._failure(st.iters, "psi is not finite at the solution", x)
             return self._failure(st.iters, NEWTON_MESSAGES[status].format(n=st.iters), x)
+        lay = self.layout
+        block = ev.out_np[lay.pd : lay.e + 6].copy()  # pd, Qd, e* are contiguous: one copy, three views
+        sigma, x_used = z[0:m].copy(), z[m : m + 7].copy()
+        pd, qd = block[0:3], block[3:7]
+        self._sigma, self._pd, self._qd = sigma.tolist(), pd.tolist(), qd.tolist()
         msg = "" if status == 0 else "iteration limit reached; nearly converged"
-        return self._package(ev.z[0:m], x, st.lo[:], st.hi[:], st.iters, msg)
+        return NearestPoseSolution(
+            sigma, ev.out[0], st.position_error, st.angle_error, self.solver, st.iters, True, msg,
+            pd, qd, block[7:13], x_used,
+        )  # fmt: skip
 
     def _package(
         self, s: list[float], x: list[float], lo: list[float], hi: list[float], it: int, msg: str
