@@ -185,8 +185,10 @@ def record(task_name: str, controller: str, duration: float | None) -> tuple[np.
     return np.array(rows), st.anchors[0]
 
 
-def c_step_times(task_name: str, sources, rows: np.ndarray, anchor: np.ndarray, calls: int) -> dict:
-    """Per controller and entry point: the harness's timing of ``calls`` steps."""
+def c_step_times(
+    task_name: str, sources, rows: np.ndarray, anchor: np.ndarray, calls: int, prefix: list[str] | None = None
+) -> dict:
+    """Per controller and entry point: the harness's timing of ``calls`` steps (``prefix``: e.g. chrt/taskset)."""
     cc = shutil.which(os.environ.get("CC", "cc")) or "cc"
     name = sources.name
     out: dict = {}
@@ -203,7 +205,8 @@ def c_step_times(task_name: str, sources, rows: np.ndarray, anchor: np.ndarray, 
             for use_q in (1, 0):
                 args = [str(exe), str(blob), str(len(rows)), str(calls), str(controller), str(safety), str(use_q)]
                 first = not out
-                res = subprocess.run([*args, "1" if first else "0"], check=True, capture_output=True, text=True)
+                cmd = [*(prefix or []), *args, "1" if first else "0"]
+                res = subprocess.run(cmd, check=True, capture_output=True, text=True)
                 lines = res.stdout.splitlines()
                 if first:  # the fixed work's line comes first
                     fixed = json.loads(lines.pop(0))
@@ -319,6 +322,11 @@ def main() -> None:
     ap.add_argument("--binding-calls", type=int, default=1_000_000)
     ap.add_argument("--repeats", type=int, default=3, help="alternating repeats of each whole run")
     ap.add_argument("--dc-closeness", action="store_true", help="only: DC runs C vs Python on every library task")
+    ap.add_argument(
+        "--realtime",
+        action="store_true",
+        help="run the C harness as a real-time process on the last core (chrt -f 80, taskset; needs the privilege)",
+    )
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     if args.dc_closeness:
@@ -347,7 +355,13 @@ def main() -> None:
     lib = binding.load(sources)
     rows, anchor = record(args.task, "gac", None)
     report: dict = {"task": args.task, "recorded_cycles": len(rows), "calls": args.calls}
-    report["c_step"] = c_step_times(args.task, sources, rows, anchor, args.calls)
+    prefix = None
+    if args.realtime:
+        if shutil.which("chrt") is None or shutil.which("taskset") is None:
+            sys.exit("--realtime needs chrt and taskset (util-linux)")
+        prefix = ["chrt", "-f", "80", "taskset", "-c", str(max(os.sched_getaffinity(0)))]
+    report["realtime"] = bool(prefix)
+    report["c_step"] = c_step_times(args.task, sources, rows, anchor, args.calls, prefix)
     report["binding"] = binding_times(lib, rows, anchor, args.binding_calls, sources.nq)
     ev = report["c_step"]["gac step_q"]["eval_ns"]
     report["bound"] = {
@@ -361,7 +375,8 @@ def main() -> None:
     if args.json:
         print(json.dumps(report, indent=2))
         return
-    print(f"C step ({args.task}, {args.calls} calls replaying a recorded {len(rows)}-cycle GAC run), us:")
+    how = ", SCHED_FIFO 80 on one core" if report["realtime"] else ""
+    print(f"C step ({args.task}, {args.calls} calls replaying a recorded {len(rows)}-cycle GAC run{how}), us:")
     print(f"  {'':20s} {'median':>8s} {'p99':>8s} {'p99.99':>8s} {'max':>9s} {'> 25 us':>8s}  first step of a phase")
     for k, v in report["c_step"].items():
         first = (
