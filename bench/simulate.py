@@ -12,6 +12,7 @@ bench run, and the ratio current / reference is printed: a speed claim needs
 both numbers from one run on one machine.
 
     python bench/simulate.py [--task cutting] [--controller gac] [--repeats 5] [--reference HEAD~1] [--json]
+    python bench/simulate.py --backend c         # the controller as the task's exported C library
 """
 
 from __future__ import annotations
@@ -50,19 +51,29 @@ def _api():
     return load_task, resolve_task, simulate, default_subject
 
 
-def measure(task_name: str, controller: str, repeats: int, **options: object) -> dict:
+def measure(task_name: str, controller: str, repeats: int, backend: str = "python", **options: object) -> dict:
     """Best of ``repeats`` runs: cycles, wall time, real-time factor and microseconds per cycle by part.
 
     ``options`` go to ``simulate()`` (``operator=NAME``, ``delay_cycles=N``; a revision
     before those options existed ran the equivalent of ``operator="compliant", delay_cycles=0``).
+    ``backend="c"`` runs the controller as the task's exported library (``gac simulate --backend c``),
+    built in the timed run like the Python controller.
     """
     load_task, resolve_task, simulate, default_subject = _api()
     task = load_task(resolve_task(task_name))
-    simulate(task, controller, default_subject(), duration=0.5, **options)  # warm-up: compiles the evaluators
+
+    def make() -> object:
+        if backend == "python":
+            return controller  # simulate() builds it
+        from gac_cli.export.controller import make_backend_controller
+
+        return make_backend_controller(task, controller, backend)
+
+    simulate(task, make(), default_subject(), duration=0.5, **options)  # warm-up: compiles the evaluators
     best = None
     for _ in range(repeats):
         t0 = time.perf_counter()
-        r = simulate(task, controller, default_subject(), **options)
+        r = simulate(task, make(), default_subject(), **options)
         wall = time.perf_counter() - t0
         if best is None or wall < best[0]:
             best = (wall, r)
@@ -77,6 +88,7 @@ def measure(task_name: str, controller: str, repeats: int, **options: object) ->
     return {
         "task": task_name,
         "controller": controller,
+        "backend": backend,
         "status": r.status,
         "cycles": n,
         "simulated_s": n * 1e-3,
@@ -89,7 +101,7 @@ def measure(task_name: str, controller: str, repeats: int, **options: object) ->
 
 def _print(label: str, m: dict) -> None:
     print(
-        f"{label}: {m['task']}/{m['controller']}, {m['cycles']} cycles ({m['simulated_s']:.2f} s simulated), "
+        f"{label}: {m['task']}/{m['controller']}{' (C backend)' if m.get('backend') == 'c' else ''}, {m['cycles']} cycles ({m['simulated_s']:.2f} s simulated), "
         f"status {m['status']}: wall {m['wall_s']:.3f} s -> {m['real_time_factor']:.1f}x real time"
     )
     for k, v in m["us_per_cycle"].items():
@@ -104,6 +116,12 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=5, help="runs; the fastest is reported (the machine is shared)")
     ap.add_argument("--reference", metavar="REV", help="also measure this git revision, in the same bench run")
     add_run_options(ap)
+    ap.add_argument(
+        "--backend",
+        choices=("python", "c"),
+        default="python",
+        help="where the current tree's controller runs (c: the task's exported library; the reference: python)",
+    )
     ap.add_argument("--json", action="store_true", help="print the measurement(s) as JSON only")
     args = ap.parse_args()
     try:
@@ -111,7 +129,7 @@ def main() -> None:
     except (AttributeError, OSError):
         pass
     options = run_options(args)
-    current = measure(args.task, args.controller, args.repeats, **options)
+    current = measure(args.task, args.controller, args.repeats, args.backend, **options)
     out = {"current": current}
     if args.reference:
         sys.path.insert(0, str(Path(__file__).resolve().parent))
