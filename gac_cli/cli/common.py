@@ -187,7 +187,7 @@ def parse_output_dir(text: str | Path) -> Path:
         for p in reversed(created):
             try:
                 p.rmdir()
-            except OSError:
+            except OSError:  # not empty any more (something else wrote there meanwhile): leave it
                 pass
     return path
 

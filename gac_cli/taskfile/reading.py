@@ -131,7 +131,7 @@ def _check_regular(p: Path, st: os.stat_result, max_bytes: int) -> None:
         try:
             if p.is_symlink():
                 link = f" (a symbolic link to {os.readlink(p)})"
-        except OSError:
+        except OSError:  # the link's target is only a hint in the message: the error stands without it
             pass
         raise FileReadError(f"not a regular file: it is {_kind(st.st_mode)}{link}; give a YAML task file")
     if st.st_size > max_bytes:

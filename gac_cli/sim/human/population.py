@@ -30,6 +30,14 @@ class ParamRange:
     unit: str
     source: str
 
+    def draw(self, rng: np.random.Generator) -> float:
+        """One value from this range (one draw of ``rng``)."""
+        if self.dist == "uniform":
+            return float(rng.uniform(self.low, self.high))
+        if self.dist == "loguniform":
+            return float(math.exp(rng.uniform(math.log(self.low), math.log(self.high))))
+        raise ValueError(f"unknown distribution {self.dist!r}")
+
 
 #: The population: fixed from the literature before any controller comparison.
 #: ``tests/test_operator.py::test_ranges_frozen`` pins these numbers, so that a
@@ -172,19 +180,11 @@ class SubjectParams:
                 raise ValueError(f"{name} must be > 0")
 
 
-def _draw(rng: np.random.Generator, r: ParamRange) -> float:
-    if r.dist == "uniform":
-        return float(rng.uniform(r.low, r.high))
-    if r.dist == "loguniform":
-        return float(math.exp(rng.uniform(math.log(r.low), math.log(r.high))))
-    raise ValueError(f"unknown distribution {r.dist!r}")
-
-
 def _subject(index: int, seed: int) -> SubjectParams:
     ss = np.random.SeedSequence(seed, spawn_key=(index,))
     params_ss, own_ss = ss.spawn(2)
     rng = np.random.default_rng(params_ss)
-    values = {name: _draw(rng, r) for name, r in PARAM_RANGES.items()}
+    values = {name: r.draw(rng) for name, r in PARAM_RANGES.items()}
     own = own_ss.generate_state(2, np.uint32)
     return SubjectParams(index=index, seed=int(own[0]) << 32 | int(own[1]), **values)
 

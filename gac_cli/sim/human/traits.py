@@ -173,16 +173,8 @@ def cue_weight(visual_sd: float, haptic_sd: float) -> float:
     return v / (v + h) if v + h > 0 else 0.0
 
 
-def _draw(rng: np.random.Generator, r: ParamRange) -> float:
-    if r.dist == "uniform":
-        return float(rng.uniform(r.low, r.high))
-    if r.dist == "loguniform":
-        return float(math.exp(rng.uniform(math.log(r.low), math.log(r.high))))
-    raise ValueError(f"unknown distribution {r.dist!r}")
-
-
 def corrective_traits(subject: SubjectParams) -> CorrectiveTraits:
     """The traits of ``subject`` (from its own seed: the same person gives the same traits)."""
     ss = np.random.SeedSequence(subject.seed).spawn(STREAM_TRAITS + 1)[STREAM_TRAITS]
     rng = np.random.default_rng(ss)
-    return CorrectiveTraits(**{name: _draw(rng, r) for name, r in TRAIT_RANGES.items()})
+    return CorrectiveTraits(**{name: r.draw(rng) for name, r in TRAIT_RANGES.items()})
