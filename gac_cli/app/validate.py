@@ -494,11 +494,6 @@ def _grid_minima(v: np.ndarray) -> np.ndarray:
     return np.argwhere(mask)
 
 
-def _local_minima(v: np.ndarray) -> int:
-    """Number of strict local minima of a sampled function on a grid."""
-    return len(_grid_minima(v))
-
-
 def check_switches(model: TaskModel, report: TaskReport) -> None:
     """Phase switches: every phase but the last needs one, objects and names must exist, plans must fit."""
     spec = model.spec

@@ -188,12 +188,3 @@ class LogRecorder(RunHook):
         put("flags", flags)
         put("torque_demand", demand)
         self._n = j
-
-
-def empty_log(dt: float, nq: int, m_max: int) -> RunLog:
-    """A log with no rows (a run that ended before its first cycle)."""
-    z = np.zeros
-    return RunLog(
-        dt, z(0), z((0, nq)), z((0, nq)), z((0, nq)), z((0, 7)), z((0, 6)), z((0, m_max)), z(0), z(0), z(0),
-        z((0, m_max)), z(0), z(0), z(0), z((0, 6)), z((0, 6)), z(0, np.int8), z(0), z(0, bool), z(0, np.int32), z(0),
-    )  # fmt: skip
