@@ -124,13 +124,13 @@ CASADI_SYMBOL_EXPORT void gac_sizes(long long* s) {{
     return cg.dump() + wrapper + extra_source
 
 
-def _compile(src: str, cc: str, target: Path) -> None:
+def _compile(src: str, cc: str, target: Path, extra_args: tuple[str, ...] = ()) -> None:
     target.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="gac-cc-") as tmp:
         c_file = Path(tmp) / "gac_eval.c"
         c_file.write_text(src, encoding="utf-8")
         tmp_so = target.parent / f".{target.name}.{os.getpid()}.{threading.get_ident()}.tmp"
-        cmd = [cc, *CFLAGS, str(c_file), "-o", str(tmp_so), "-lm"]
+        cmd = [cc, *CFLAGS, str(c_file), "-o", str(tmp_so), *extra_args, "-lm"]
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
         if proc.returncode != 0:
             tmp_so.unlink(missing_ok=True)
@@ -138,32 +138,43 @@ def _compile(src: str, cc: str, target: Path) -> None:
         os.replace(tmp_so, target)  # atomic: concurrent processes see a complete library or none
 
 
-def load_library(fun: ca.Function, extra_source: str = "") -> tuple[Any, str]:
-    """(ctypes library, path) of ``fun`` compiled to C, compiling it on first use; (None, why) on failure."""
+def load_c_library(name: str, src: str, extra_args: tuple[str, ...] = (), key: tuple[str, ...] = ()) -> tuple[Any, str]:
+    """(ctypes library, path) of the C source ``src`` compiled on first use into the cache; (None, why) on failure.
+
+    ``extra_args`` go to the compiler after the output file (include folders,
+    libraries to link); ``key`` adds what else the library depends on (such
+    as a library's version) to the cache key. Loaded with ``ctypes.PyDLL``.
+    """
     cc = compiler()
     if cc is None:
         return None, "no C compiler found (set CC or install cc/gcc)"
-    src = generate_source(fun, extra_source)
-    key = hashlib.sha256("\0".join((src, cc, " ".join(CFLAGS), ca.__version__)).encode()).hexdigest()[:24]
-    path = cache_dir() / f"eval_{fun.name()}_{key}.so"
+    digest = "\0".join((src, cc, " ".join(CFLAGS), " ".join(extra_args), *key))
+    path = cache_dir() / f"{name}_{hashlib.sha256(digest.encode()).hexdigest()[:24]}.so"
     with _lock:
         if str(path) in _libraries:
             return _libraries[str(path)]
         try:
             if not path.exists():
-                _compile(src, cc, path)
-                log.debug("compiled %s to %s", fun.name(), path)
-            lib = ctypes.PyDLL(str(path))
-            sizes = (ctypes.c_longlong * 4)()
-            lib.gac_sizes(sizes)
-            want = [fun.nnz_in(0), fun.nnz_out(0), int(fun.sz_iw()), int(fun.sz_w())]
-            if list(sizes) != want:
-                raise RuntimeError(f"stale library {path}: sizes {list(sizes)} != {want}")
-            result: tuple[Any, str] = (lib, str(path))
+                _compile(src, cc, path, extra_args)
+                log.debug("compiled %s to %s", name, path)
+            result: tuple[Any, str] = (ctypes.PyDLL(str(path)), str(path))
         except (OSError, RuntimeError, subprocess.SubprocessError) as exc:
-            result = (None, f"compiling {fun.name()} failed: {exc}")
+            result = (None, f"compiling {name} failed: {exc}")
         _libraries[str(path)] = result
         return result
+
+
+def load_library(fun: ca.Function, extra_source: str = "") -> tuple[Any, str]:
+    """(ctypes library, path) of ``fun`` compiled to C, compiling it on first use; (None, why) on failure."""
+    lib, info = load_c_library(f"eval_{fun.name()}", generate_source(fun, extra_source), key=(ca.__version__,))
+    if lib is None:
+        return None, info
+    sizes = (ctypes.c_longlong * 4)()
+    lib.gac_sizes(sizes)
+    want = [fun.nnz_in(0), fun.nnz_out(0), int(fun.sz_iw()), int(fun.sz_w())]
+    if list(sizes) != want:
+        return None, f"compiling {fun.name()} failed: stale library {info}: sizes {list(sizes)} != {want}"
+    return lib, info
 
 
 class PackedEvaluator:
@@ -274,6 +285,7 @@ __all__ = [
     "compiler",
     "evaluator_for",
     "generate_source",
+    "load_c_library",
     "load_library",
     "resolve_backend",
     "self_check",

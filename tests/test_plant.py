@@ -11,12 +11,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gac_cli.errors import NumericalError
+from gac_cli.errors import GacError, NumericalError
 from gac_cli.pose import Pose
 from gac_cli.quaternion import angle_between, from_axis_angle
 from gac_cli.robot import RobotModel
+from gac_cli.sim import native
 from gac_cli.sim import plant as gac_plant
 from gac_cli.sim.environment import EnvironmentObject, Plane, Sphere
+from gac_cli.sim.native import native_plant
 from gac_cli.sim.plant import Plant, PlantState
 
 DEG = np.pi / 180
@@ -521,3 +523,107 @@ def test_limits_read_only_and_replaceable(robot):
     plant.qdot_limit = np.zeros(7)
     plant.step(tau)
     assert plant.velocity_limit_steps == 1
+
+
+# ------------------------------------------------- the compiled step (plant_step.c)
+
+needs_native = pytest.mark.skipif(bool(native_plant()), reason=f"compiled plant step unavailable: {native_plant()}")
+
+
+def _drive(plant: Plant, robot: RobotModel, q0, qdot0, n: int, seed: int) -> list[tuple]:
+    """Every output of ``n`` steps of scripted torques and wrenches: saturation, contact, a joint past its range."""
+    rng = np.random.default_rng(seed)
+    rows = [plant.reset(q0, qdot0)]
+    for k in range(n):
+        tau = robot.gravity(plant.data.qpos.copy()) + rng.normal(0.0, 3.0, 7)
+        tau[3] += 60.0  # A4 into its upper limit
+        if k % 11 == 0:
+            tau[5] = -400.0  # A6 saturates
+        w = None if k % 13 == 0 else np.concatenate((rng.normal(0, 8, 3), rng.normal(0, 0.3, 3)))
+        rows.append(plant.step(tau, w))
+    counts = (plant.saturated_steps, plant.velocity_limit_steps, plant.position_limit_steps)
+    return [(s.t, s.q, s.qdot, s.tool.p, s.tool.Q, s.tool_velocity, s.wrench_env, s.wrench_ext, s.tau, s.saturated)
+            for s in rows] + [counts, plant.max_position_excess_rad, plant.kinetic, plant.steps]  # fmt: skip
+
+
+@needs_native
+@pytest.mark.parametrize("seed", [0, 1])
+def test_compiled_step_is_the_python_step_bit_for_bit(odd_robot, seed):
+    """plant_step.c does the Python step's operations: every output, count and flag is identical, not close."""
+    x0 = odd_robot.fk(CUT_Q0).p
+    q0 = CUT_Q0.copy()
+    q0[3] = odd_robot.q_upper[3] - 0.01
+    qdot0 = np.array([0.0, 0.0, 0.0, 2.5, 0.0, 0.0, 0.0])  # above A4's speed limit at the start
+
+    def plant(native: bool) -> Plant:
+        objs = [
+            Plane(x0 + [0, 0, -0.004], [0.1, 0.0, 1.0], 8000.0, 30.0),
+            Sphere(x0 + [0.203, 0.02, -0.01], 0.2, 3000.0),
+        ]
+        return Plant(odd_robot, objs, delay_cycles=1, native=native)
+
+    fast, slow = plant(True), plant(False)
+    assert (fast.backend, slow.backend) == ("compiled", "python")
+    a, b = _drive(fast, odd_robot, q0, qdot0, 300, seed), _drive(slow, odd_robot, q0, qdot0, 300, seed)
+    counts = a[-4]
+    assert counts[0] > 0 and counts[1] > 0 and counts[2] > 0 and a[-3] > 0  # saturation, speed and position counted
+    assert len(a) == len(b)
+    for i, (x, y) in enumerate(zip(a, b)):
+        for u, v in zip(x, y) if isinstance(x, tuple) else [(x, y)]:
+            assert np.array_equal(u, v), (i, u, v)
+
+
+@needs_native
+def test_compiled_step_errors_like_the_python_step(robot):
+    """A non-finite torque raises before anything acts (MuJoCo's ctrl untouched); counts unchanged."""
+    plant = Plant(robot, delay_cycles=0, native=True)
+    plant.reset(CUT_Q0)
+    tau = robot.gravity(CUT_Q0)
+    plant.step(tau)
+    ctrl = plant.data.ctrl.copy()
+    tau[4] = np.nan
+    with pytest.raises(NumericalError, match="non-finite commanded torque"):
+        plant.step(tau)
+    assert np.array_equal(plant.data.ctrl, ctrl) and plant.steps == 1 and plant.saturated_steps == 0
+
+
+@needs_native
+def test_compiled_step_sees_new_limits(robot):
+    plant = Plant(robot, delay_cycles=0, native=True)
+    plant.reset(CUT_Q0)
+    tau = robot.gravity(CUT_Q0)
+    plant.tau_limit = np.full(7, 1.0)
+    s = plant.step(tau)
+    assert s.saturated and np.max(np.abs(s.tau)) == 1.0 and np.max(np.abs(plant.data.ctrl)) == 1.0
+    plant.qdot_limit = np.zeros(7)
+    plant.step(tau)
+    assert plant.velocity_limit_steps == 1
+
+
+def test_python_step_when_asked_or_unavailable(robot, monkeypatch):
+    """native=False, substeps > 1 and GAC_PLANT_BACKEND=python run the Python step; native=True then says why."""
+    assert Plant(robot, native=False).backend == "python"
+    sub = Plant(robot, substeps=2)
+    assert sub.backend == "python" and "substeps" in sub.native_reason
+    monkeypatch.setenv("GAC_PLANT_BACKEND", "python")
+    native._library.cache_clear()
+    try:
+        p = Plant(robot)
+        assert p.backend == "python" and p.native_reason == "GAC_PLANT_BACKEND=python"
+        with pytest.raises(GacError, match="GAC_PLANT_BACKEND=python"):
+            Plant(robot, native=True)
+    finally:
+        native._library.cache_clear()
+
+
+def test_no_compiler_means_the_python_step(robot, monkeypatch, tmp_path):
+    monkeypatch.setenv("GAC_CACHE_DIR", str(tmp_path))  # nothing cached there
+    monkeypatch.setattr("gac_cli.codegen.compiler", lambda: None)
+    native._library.cache_clear()
+    try:
+        p = Plant(robot)
+        assert p.backend == "python" and "no C compiler" in p.native_reason
+        s = p.reset(CUT_Q0)
+        assert np.allclose(p.step(robot.gravity(s.q)).q, CUT_Q0, atol=1e-9)
+    finally:
+        native._library.cache_clear()

@@ -34,6 +34,7 @@ from gac_cli.errors import GacError, NumericalError
 from gac_cli.pose import Pose
 from gac_cli.robot.model import RobotModel
 from gac_cli.sim.environment import EnvironmentObject
+from gac_cli.sim.native import ERRORS, OVER_SPEED, PAST_LIMIT, SATURATED, TORQUE_NOT_FINITE, NativeStep, native_plant
 from gac_cli.typing import Array
 
 __all__ = ["FRI_DELAY_CYCLES", "Plant", "PlantState"]
@@ -73,6 +74,12 @@ class Plant:
     Torque limits have one source, :attr:`tau_limit`: the plant clips to it
     and MuJoCo's own actuator clamps (``ctrlrange``/``forcerange`` of the
     file) are switched off, so what ``PlantState.tau`` reports is what acts.
+
+    With ``substeps = 1`` the step runs in C where it can be built
+    (:mod:`gac_cli.sim.native`, ``plant_step.c``): the same operations as
+    the Python step, bit for bit, in one call. ``native``: None uses it when
+    available (:attr:`native_reason` says why not), False never, True
+    requires it (a :class:`~gac_cli.errors.GacError` when it cannot be used).
     """
 
     def __init__(
@@ -82,6 +89,7 @@ class Plant:
         dt: float = 1e-3,
         substeps: int = 1,
         delay_cycles: int = FRI_DELAY_CYCLES,
+        native: bool | None = None,
     ):
         if substeps < 1 or not dt > 0:
             raise GacError(f"plant: need dt > 0 and substeps >= 1 (got dt={dt}, substeps={substeps})")
@@ -127,9 +135,24 @@ class Plant:
         self._tool_v = d.sensordata[a + 6 : a + 12]  # [v; omega] of the tool point (== mj_objectVelocity)
         self._tool_xmat = d.site_xmat[self.tool_site]
         self._xfrc = d.xfrc_applied[self.body]
+        self._energy = d.energy  # [potential, kinetic], J
         self._zero6 = np.zeros(6)  # the operator wrench None stands for (never written)
         self._zero6.flags.writeable = False
         self._w_env = np.zeros(6)  # environment wrench of the current state (replaced, never written)
+        self._native: NativeStep | None = None
+        self.native_reason = "" if native is not False else "native=False"  #: why the step runs in Python
+        if native is not False:
+            self.native_reason = native_plant() if self.substeps == 1 else "substeps > 1 run in Python"
+            if not self.native_reason:
+                try:
+                    self._native = NativeStep(self.model, d, robot.nq, self.tool_site, self.body, a)
+                except RuntimeError as exc:
+                    self.native_reason = str(exc)
+            if native and self._native is None:
+                raise GacError(f"plant: the compiled step cannot be used: {self.native_reason}")
+        n = robot.nq
+        self._q, self._qdot, self._p, self._Q, self._v = (slice(i, j) for i, j in _offsets(n))
+        self._sync_limits()
         self.sync_tool()
 
     # -------------------------------------------------------------- setup
@@ -152,6 +175,7 @@ class Plant:
     def tau_limit(self, limit: ArrayLike) -> None:
         self._tau_limit = _limit_array(limit, self.robot.nq, "tau_limit (Nm)")
         self._tau_max = self._tau_limit.tolist()
+        self._sync_limits()
 
     @property
     def qdot_limit(self) -> Array:
@@ -162,6 +186,18 @@ class Plant:
     def qdot_limit(self, limit: ArrayLike) -> None:
         self._qdot_limit = _limit_array(limit, self.robot.nq, "qdot_limit (rad/s)")
         self._qdot_max = self._qdot_limit.tolist()
+        self._sync_limits()
+
+    @property
+    def backend(self) -> str:
+        """Where :meth:`step` runs: ``compiled`` (plant_step.c) or ``python`` (:attr:`native_reason` says why)."""
+        return "compiled" if self._native is not None else "python"
+
+    def _sync_limits(self) -> None:
+        """Give the compiled step the current limits (they change only through the setters)."""
+        native: NativeStep | None = getattr(self, "_native", None)  # None too while __init__ sets the limits
+        if native is not None:
+            native.set_limits(self._tau_max, self._qdot_max, self._q_lo, self._q_hi)
 
     def sync_tool(self) -> None:
         """Move the MuJoCo tool site to the robot model's flange->tool transform."""
@@ -227,8 +263,10 @@ class Plant:
         if self.delay_cycles:  # the queue holds the plant's own copies: the one that acts now needs no other
             self._queue.append(tau)
             tau = self._queue.popleft()
-        saturated = self._clip_torque(tau)
         w_op = self._zero6 if wrench_operator is None else np.asarray(wrench_operator, float)
+        if self._native is not None:
+            return self._step_native(self._native, tau, w_op)
+        saturated = self._clip_torque(tau)
         self._ctrl[:] = tau
         for _ in range(self.substeps):
             # invariant: d holds mj_step1 (positions, velocities, sensors) of the current state
@@ -241,6 +279,31 @@ class Plant:
         self._count_limits()
         w_env = self._w_env  # a fresh array each step, never written again
         return PlantState(d.time, self._qpos.copy(), self._qvel.copy(), pose, vel, w_env, saturated, w_op + w_env, tau)
+
+    def _step_native(self, c: NativeStep, tau: Array, w_op: Array) -> PlantState:
+        """:meth:`step` after the delay queue, in C (``c``): the same steps as the Python loop body, one substep."""
+        c.tau[:] = tau
+        c.w_op[:] = w_op
+        c.w_env[:] = self._w_env
+        flags = c.run()
+        if flags & TORQUE_NOT_FINITE:
+            raise NumericalError(f"plant: non-finite commanded torque at t={self.data.time:.4f} s: {tau.tolist()}")
+        saturated = bool(flags & SATURATED)
+        if saturated:
+            tau[:] = c.tau  # clipped: what acts is what PlantState.tau reports
+            self.saturated_steps += 1
+        self.steps += 1
+        if flags & ERRORS:
+            raise NumericalError(f"plant: simulation diverged at t={self.data.time:.4f} s")
+        x = c.out.copy()  # q, qdot, p, Q, v: fresh, views of one new array
+        pose, vel = Pose(x[self._p], x[self._Q]), x[self._v]
+        self._w_env = w_env = self._environment_wrench(pose, vel)
+        if flags & OVER_SPEED:
+            self.velocity_limit_steps += 1
+        if flags & PAST_LIMIT:
+            self.position_limit_steps += 1
+            self.max_position_excess_rad = max(self.max_position_excess_rad, c.excess)
+        return PlantState(self.data.time, x[self._q], x[self._qdot], pose, vel, w_env, saturated, w_op + w_env, tau)
 
     # ---------------------------------------------------------- internals
 
@@ -307,7 +370,7 @@ class Plant:
     @property
     def kinetic(self) -> float:
         """Kinetic energy of the current state, J, as MuJoCo computed it in the last step (armature included)."""
-        return float(self.data.energy[1])
+        return float(self._energy[1])
 
     def kinetic_energy(self) -> float:
         """0.5 qdot^T M qdot of the current state (MuJoCo's mass matrix, armature included)."""
@@ -315,6 +378,15 @@ class Plant:
         mujoco.mj_fullM(self.model, self.data, M)
         v = self.data.qvel
         return 0.5 * float(v @ M @ v)
+
+
+def _offsets(n: int) -> list[tuple[int, int]]:
+    """Where q, qdot (n each), the tool p (3), Q (4) and [v; omega] (6) lie in the compiled step's output."""
+    sizes, out, i = (n, n, 3, 4, 6), [], 0
+    for k in sizes:
+        out.append((i, i + k))
+        i += k
+    return out
 
 
 def _within(values: Array, limits: list[float]) -> bool:
