@@ -616,13 +616,19 @@ def test_python_step_when_asked_or_unavailable(robot, monkeypatch):
         native._library.cache_clear()
 
 
-def test_no_compiler_means_the_python_step(robot, monkeypatch, tmp_path):
+def test_no_compiler_means_the_python_step(robot, monkeypatch, tmp_path, caplog):
+    """Without a compiler the Python step runs, and a warning says so (once)."""
     monkeypatch.setenv("GAC_CACHE_DIR", str(tmp_path))  # nothing cached there
     monkeypatch.setattr("gac_cli.codegen.compiler", lambda: None)
     native._library.cache_clear()
     try:
-        p = Plant(robot)
+        with caplog.at_level("WARNING", logger="gac.plant"):
+            p = Plant(robot)
+            Plant(robot)
         assert p.backend == "python" and "no C compiler" in p.native_reason
+        assert [r.getMessage() for r in caplog.records].count(
+            "the plant's step runs in Python (slower, the same results): " + p.native_reason
+        ) == 1
         s = p.reset(CUT_Q0)
         assert np.allclose(p.step(robot.gravity(s.q)).q, CUT_Q0, atol=1e-9)
     finally:

@@ -79,9 +79,20 @@ def _mujoco_build_args() -> tuple[tuple[str, ...], str]:
 
 @functools.cache
 def _library() -> tuple[Any, str]:
-    """(the loaded plant_step library, '') or (None, why not); built and checked once per process."""
+    """(the loaded plant_step library, '') or (None, why not); built and checked once per process.
+
+    Why not is logged once as a warning, unless ``GAC_PLANT_BACKEND=python`` asked for it.
+    """
     if os.environ.get("GAC_PLANT_BACKEND", "") == "python":
         return None, "GAC_PLANT_BACKEND=python"
+    lib, why = _build()
+    if lib is None:
+        log.warning("the plant's step runs in Python (slower, the same results): %s", why)
+    return lib, why
+
+
+def _build() -> tuple[Any, str]:
+    """Compile (or find in the cache) and check the library: (library, '') or (None, why not)."""
     args, why = _mujoco_build_args()
     if why:
         return None, why
