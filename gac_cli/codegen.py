@@ -29,6 +29,10 @@ of the same memory): give every thread or tracker its own. The library is
 loaded with ``ctypes.PyDLL`` (the GIL is kept during the sub-microsecond
 call, so a 1 kHz loop never waits for the GIL to come back).
 
+:func:`load_c_library` compiles and caches any other C source the same way
+(same compiler, flags and cache; extra include folders and libraries as
+arguments): the plant's step, :mod:`gac_cli.sim.native`, is built with it.
+
 This module knows nothing about tasks or nearest poses.
 """
 
