@@ -619,6 +619,7 @@ def test_python_step_when_asked_or_unavailable(robot, monkeypatch):
 def test_no_compiler_means_the_python_step(robot, monkeypatch, tmp_path, caplog):
     """Without a compiler the Python step runs, and a warning says so (once)."""
     monkeypatch.setenv("GAC_CACHE_DIR", str(tmp_path))  # nothing cached there
+    monkeypatch.delenv("GAC_PLANT_BACKEND", raising=False)
     monkeypatch.setattr("gac_cli.codegen.compiler", lambda: None)
     native._library.cache_clear()
     try:
