@@ -81,13 +81,15 @@ def _mujoco_build_args() -> tuple[tuple[str, ...], str]:
 def _library() -> tuple[Any, str]:
     """(the loaded plant_step library, '') or (None, why not); built and checked once per process.
 
-    Why not is logged once as a warning, unless ``GAC_PLANT_BACKEND=python`` asked for it.
+    Why not is logged once: as a warning where it should have worked (Linux), as
+    information elsewhere (expected), not at all when ``GAC_PLANT_BACKEND=python`` asked for it.
     """
     if os.environ.get("GAC_PLANT_BACKEND", "") == "python":
         return None, "GAC_PLANT_BACKEND=python"
     lib, why = _build()
     if lib is None:
-        log.warning("the plant's step runs in Python (slower, the same results): %s", why)
+        level = logging.WARNING if sys.platform.startswith("linux") else logging.INFO
+        log.log(level, "the plant's step runs in Python (slower, the same results): %s", why)
     return lib, why
 
 
