@@ -600,37 +600,37 @@ def test_compiled_step_sees_new_limits(robot):
     assert plant.velocity_limit_steps == 1
 
 
-def test_python_step_when_asked_or_unavailable(robot, monkeypatch):
+@pytest.fixture
+def fresh_library():
+    """The plant library looked up anew in the test (and again after it, without the test's environment)."""
+    native._library.cache_clear()
+    yield
+    native._library.cache_clear()
+
+
+def test_python_step_when_asked_or_unavailable(robot, monkeypatch, fresh_library):
     """native=False, substeps > 1 and GAC_PLANT_BACKEND=python run the Python step; native=True then says why."""
     assert Plant(robot, native=False).backend == "python"
     sub = Plant(robot, substeps=2)
     assert sub.backend == "python" and "substeps" in sub.native_reason
     monkeypatch.setenv("GAC_PLANT_BACKEND", "python")
-    native._library.cache_clear()
-    try:
-        p = Plant(robot)
-        assert p.backend == "python" and p.native_reason == "GAC_PLANT_BACKEND=python"
-        with pytest.raises(GacError, match="GAC_PLANT_BACKEND=python"):
-            Plant(robot, native=True)
-    finally:
-        native._library.cache_clear()
+    p = Plant(robot)
+    assert p.backend == "python" and p.native_reason == "GAC_PLANT_BACKEND=python"
+    with pytest.raises(GacError, match="GAC_PLANT_BACKEND=python"):
+        Plant(robot, native=True)
 
 
-def test_no_compiler_means_the_python_step(robot, monkeypatch, tmp_path, caplog):
+def test_no_compiler_means_the_python_step(robot, monkeypatch, tmp_path, caplog, fresh_library):
     """Without a compiler the Python step runs, and a warning says so (once)."""
     monkeypatch.setenv("GAC_CACHE_DIR", str(tmp_path))  # nothing cached there
     monkeypatch.delenv("GAC_PLANT_BACKEND", raising=False)
     monkeypatch.setattr("gac_cli.codegen.compiler", lambda: None)
-    native._library.cache_clear()
-    try:
-        with caplog.at_level("WARNING", logger="gac.plant"):
-            p = Plant(robot)
-            Plant(robot)
-        assert p.backend == "python" and "no C compiler" in p.native_reason
-        assert [r.getMessage() for r in caplog.records].count(
-            "the plant's step runs in Python (slower, the same results): " + p.native_reason
-        ) == 1
-        s = p.reset(CUT_Q0)
-        assert np.allclose(p.step(robot.gravity(s.q)).q, CUT_Q0, atol=1e-9)
-    finally:
-        native._library.cache_clear()
+    with caplog.at_level("WARNING", logger="gac.plant"):
+        p = Plant(robot)
+        Plant(robot)
+    assert p.backend == "python" and "no C compiler" in p.native_reason
+    assert [r.getMessage() for r in caplog.records].count(
+        "the plant's step runs in Python (slower, the same results): " + p.native_reason
+    ) == 1
+    s = p.reset(CUT_Q0)
+    assert np.allclose(p.step(robot.gravity(s.q)).q, CUT_Q0, atol=1e-9)

@@ -34,6 +34,8 @@ from gac_cli.codegen import load_c_library
 
 log = logging.getLogger("gac.plant")
 
+_LINUX = sys.platform.startswith("linux")  # where the wheel ships libmujoco.so and the step is built
+
 MAX_NQ = 32  #: GAC_PLANT_MAX_NQ of plant_step.c: joints the C buffers hold
 SATURATED, OVER_SPEED, PAST_LIMIT = 1, 2, 4  #: return bits of gac_plant_step
 TORQUE_NOT_FINITE, STATE_NOT_FINITE = 8, 16  #: its error bits
@@ -66,7 +68,7 @@ class _PlantStruct(ctypes.Structure):
 
 def _mujoco_build_args() -> tuple[tuple[str, ...], str]:
     """(compiler arguments to build against the installed MuJoCo, '') or ((), why not)."""
-    if not sys.platform.startswith("linux"):
+    if not _LINUX:
         return (), f"the compiled plant step is built on Linux only (this is {sys.platform})"
     root = Path(mujoco.__file__).resolve().parent
     if not (root / "include" / "mujoco" / "mujoco.h").is_file():
@@ -88,7 +90,7 @@ def _library() -> tuple[Any, str]:
         return None, "GAC_PLANT_BACKEND=python"
     lib, why = _build()
     if lib is None:
-        level = logging.WARNING if sys.platform.startswith("linux") else logging.INFO
+        level = logging.WARNING if _LINUX else logging.INFO
         log.log(level, "the plant's step runs in Python (slower, the same results): %s", why)
     return lib, why
 
@@ -119,8 +121,9 @@ class NativeStep:
     """The C step of one plant: write :attr:`tau`, :attr:`w_op`, :attr:`w_env`, call :meth:`run`, read :attr:`out`.
 
     ``out`` holds ``q, qdot`` (nq each), the tool's ``p`` (3), ``Q`` (4) and
-    ``[v; omega]`` (6) after the step; :attr:`excess` the largest distance
-    past a position limit. :meth:`run` returns the bits of plant_step.c.
+    ``[v; omega]`` (6) after the step (:meth:`state` splits a copy of it);
+    :attr:`excess` the largest distance past a position limit. :meth:`run`
+    returns the bits of plant_step.c.
     The plant keeps ``model`` and ``data`` alive (the struct holds their
     addresses); the limits are re-read with :meth:`set_limits`.
     """
@@ -141,6 +144,11 @@ class NativeStep:
         self.w_env = np.ctypeslib.as_array(s.w_env)
         self.out = np.ctypeslib.as_array(s.out)[: 2 * nq + 13]
         self.run = functools.partial(lib.gac_plant_step, ctypes.byref(s))
+
+    def state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(q, qdot, p, Q, [v; omega])`` after the last step: views of one fresh copy of :attr:`out`."""
+        x, n = self.out.copy(), self.nq
+        return x[:n], x[n : 2 * n], x[2 * n : 2 * n + 3], x[2 * n + 3 : 2 * n + 7], x[2 * n + 7 :]
 
     @property
     def excess(self) -> float:

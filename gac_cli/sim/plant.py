@@ -139,19 +139,9 @@ class Plant:
         self._zero6 = np.zeros(6)  # the operator wrench None stands for (never written)
         self._zero6.flags.writeable = False
         self._w_env = np.zeros(6)  # environment wrench of the current state (replaced, never written)
-        self._native: NativeStep | None = None
-        self.native_reason = "" if native is not False else "native=False"  #: why the step runs in Python
-        if native is not False:
-            self.native_reason = native_plant() if self.substeps == 1 else "substeps > 1 run in Python"
-            if not self.native_reason:
-                try:
-                    self._native = NativeStep(self.model, d, robot.nq, self.tool_site, self.body, a)
-                except RuntimeError as exc:
-                    self.native_reason = str(exc)
-            if native and self._native is None:
-                raise GacError(f"plant: the compiled step cannot be used: {self.native_reason}")
-        n = robot.nq
-        self._q, self._qdot, self._p, self._Q, self._v = (slice(i, j) for i, j in _offsets(n))
+        self._native, self.native_reason = self._compiled_step(native, a)  # native_reason: why Python ("" in C)
+        if native and self._native is None:
+            raise GacError(f"plant: the compiled step cannot be used: {self.native_reason}")
         self._sync_limits()
         self.sync_tool()
 
@@ -192,6 +182,20 @@ class Plant:
     def backend(self) -> str:
         """Where :meth:`step` runs: ``compiled`` (plant_step.c) or ``python`` (:attr:`native_reason` says why)."""
         return "compiled" if self._native is not None else "python"
+
+    def _compiled_step(self, native: bool | None, sensor: int) -> tuple[NativeStep | None, str]:
+        """(the C step, '') when ``native`` allows it and it can be used, else (None, why not)."""
+        if native is False:
+            return None, "native=False"
+        if self.substeps != 1:
+            return None, "substeps > 1 run in Python"
+        why = native_plant()
+        if why:
+            return None, why
+        try:
+            return NativeStep(self.model, self.data, self.robot.nq, self.tool_site, self.body, sensor), ""
+        except RuntimeError as exc:
+            return None, str(exc)
 
     def _sync_limits(self) -> None:
         """Give the compiled step the current limits (they change only through the setters)."""
@@ -295,15 +299,15 @@ class Plant:
         self.steps += 1
         if flags & ERRORS:
             raise NumericalError(f"plant: simulation diverged at t={self.data.time:.4f} s")
-        x = c.out.copy()  # q, qdot, p, Q, v: fresh, views of one new array
-        pose, vel = Pose(x[self._p], x[self._Q]), x[self._v]
+        q, qdot, p, Q, vel = c.state()  # fresh: views of one new array
+        pose = Pose(p, Q)
         self._w_env = w_env = self._environment_wrench(pose, vel)
         if flags & OVER_SPEED:
             self.velocity_limit_steps += 1
         if flags & PAST_LIMIT:
             self.position_limit_steps += 1
             self.max_position_excess_rad = max(self.max_position_excess_rad, c.excess)
-        return PlantState(self.data.time, x[self._q], x[self._qdot], pose, vel, w_env, saturated, w_op + w_env, tau)
+        return PlantState(self.data.time, q, qdot, pose, vel, w_env, saturated, w_op + w_env, tau)
 
     # ---------------------------------------------------------- internals
 
@@ -378,15 +382,6 @@ class Plant:
         mujoco.mj_fullM(self.model, self.data, M)
         v = self.data.qvel
         return 0.5 * float(v @ M @ v)
-
-
-def _offsets(n: int) -> list[tuple[int, int]]:
-    """Where q, qdot (n each), the tool p (3), Q (4) and [v; omega] (6) lie in the compiled step's output."""
-    sizes, out, i = (n, n, 3, 4, 6), [], 0
-    for k in sizes:
-        out.append((i, i + k))
-        i += k
-    return out
 
 
 def _within(values: Array, limits: list[float]) -> bool:
