@@ -143,12 +143,20 @@ class NativeStep:
         self.w_op = np.ctypeslib.as_array(s.w_op)
         self.w_env = np.ctypeslib.as_array(s.w_env)
         self.out = np.ctypeslib.as_array(s.out)[: 2 * nq + 13]
+        n = nq  # where q, qdot, p, Q and [v; omega] lie in out
+        self._fields = (
+            slice(0, n),
+            slice(n, 2 * n),
+            slice(2 * n, 2 * n + 3),
+            slice(2 * n + 3, 2 * n + 7),
+            slice(2 * n + 7, None),
+        )
         self.run = functools.partial(lib.gac_plant_step, ctypes.byref(s))
 
     def state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``(q, qdot, p, Q, [v; omega])`` after the last step: views of one fresh copy of :attr:`out`."""
-        x, n = self.out.copy(), self.nq
-        return x[:n], x[n : 2 * n], x[2 * n : 2 * n + 3], x[2 * n + 3 : 2 * n + 7], x[2 * n + 7 :]
+        x, (q, qdot, p, Q, v) = self.out.copy(), self._fields
+        return x[q], x[qdot], x[p], x[Q], x[v]
 
     @property
     def excess(self) -> float:
