@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from gac_cli.controllers.dissipative import (
@@ -409,6 +409,7 @@ def test_narrowing_frees_motion_along_path_near_it() -> None:
     st.floats(0.0, 1.5),
     st.integers(0, 2**32 - 1),
 )
+@example([1.0, 0.0, 1.0], [-1.0, 0.0, -1.0], 1.0, 1.0, 0)  # z = -axis: round-off once gave a bogus edge
 def test_project_to_cone_is_euclidean_projection(z, axis, th, radius, seed) -> None:
     z = np.array(z)
     u = np.array(axis)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import zlib
 
 import numpy as np
 import pytest
@@ -80,6 +81,50 @@ def test_result_direction_uses_names() -> None:
     assert swapped.p_value == pytest.approx(res.p_value)
 
 
+U = np.finfo(float).eps / 2  # unit round-off of a float64
+
+
+def _agreement_tol(d: np.ndarray) -> float:
+    """Relative tolerance for ``effect == t / sqrt(N)`` on differences ``d``, from their conditioning.
+
+    ``effect`` and ``t`` are two floating-point computations (numpy's and scipy's)
+    of ``mean(d)`` and ``std(d, ddof=1)`` from the same ``d``; mathematically
+    ``effect = t / sqrt(N)``. Standard forward error bounds (Higham, *Accuracy and
+    Stability of Numerical Algorithms*, 4.2 and 1.9) bound how far they can differ:
+
+    * a sum of N terms is off by at most (N-1) u sum|d_i|: the two means agree to
+      2 (N-1) u k with k = sum|d_i| / |sum d_i|, the condition number of the sum
+      (large when the mean is nearly zero compared to the differences);
+    * the two-pass sum of squares about a mean computed with error delta is
+      S + N delta^2 (the linear term vanishes) plus (N+2) u S of round-off: the two
+      agree to 2 ((N+2) u + N delta^2 / S) with delta <= (N-1) u sum|d_i| / N, the
+      standard deviations to half that (large when the differences are nearly
+      constant, S << N max|d|^2);
+    * the last dozen operations (divisions by N, N-1, sqrt(N), square roots) add 12 u.
+
+    The bound is a function of ratios only, so it is computed on ``d`` scaled by
+    a power of two (exact) to ``max|d|`` in [0.5, 1): neither that nor its squares
+    underflow, whatever the scale of ``d``. (The library scales tiny differences
+    the same way before computing; without that, differences below ~1e-154 have
+    subnormal squares, and t and the effect size disagreed in the fifth digit,
+    or t came out infinite.)
+    """
+    r = np.ldexp(d, -np.frexp(np.max(np.abs(d)))[1])
+    n = r.size
+    abs_sum = float(np.sum(np.abs(r)))
+    total = abs(math.fsum(r))  # exactly rounded: the sum's true value up to u
+    if total == 0.0:
+        return math.inf
+    s = math.fsum((r - math.fsum(r) / n) ** 2)
+    delta = (n - 1) * U * abs_sum / n
+    return 2 * (n - 1) * U * abs_sum / total + (n + 2) * U + n * delta**2 / s + 12 * U
+
+
+# ill-conditioned above this: effect = t / sqrt(N) is then not checked to a
+# tolerance (it would not detect effect = t / N, which is off by sqrt(N) >= 1.41)
+WELL_CONDITIONED = 1e-6
+
+
 @settings(max_examples=60, deadline=None)
 @given(
     st.lists(
@@ -95,16 +140,54 @@ def test_effect_equals_t_over_sqrt_n(pairs: list[tuple[float, float]]) -> None:
     a = np.array([x for x, _ in pairs])
     b = np.array([y for _, y in pairs])
     d = a - b
+    n = len(d)
     res = paired_test("m", "u", "a", a, "b", b)
     if np.all(d == 0):
         assert (res.t_stat, res.p_value, res.effect_size) == (0.0, 1.0, 0.0)
-    elif np.std(d, ddof=1) == 0 or not np.isfinite(res.t_stat):
+    elif np.all(d == d[0]):  # zero variance
+        assert res.t_stat == res.effect_size == math.copysign(math.inf, d[0])
         assert res.p_value == 0.0
-    elif np.std(d, ddof=1) > 1e-6 * (np.abs(d).max()):  # away from cancellation
-        assert res.effect_size == pytest.approx(res.t_stat / math.sqrt(len(d)), rel=1e-9)
-        assert res.p_value == pytest.approx(_two_sided_p(res.t_stat, len(d) - 1), rel=1e-9, abs=1e-300)
+    else:
+        # a non-zero variance, however small the differences (4e-160, 1e-320...)
+        assert math.isfinite(res.t_stat) and math.isfinite(res.effect_size)
+        # p is a function of the reported t alone: no conditioning involved
+        assert res.p_value == pytest.approx(_two_sided_p(res.t_stat, n - 1), rel=1e-9, abs=1e-300)
+        tol = _agreement_tol(d)
+        if tol < WELL_CONDITIONED:
+            assert res.effect_size == pytest.approx(res.t_stat / math.sqrt(n), rel=tol, abs=0.0)
     assert 0.0 <= res.p_value <= 1.0
     assert res.result in ("-", "A<B", "A>B")
+
+
+@pytest.mark.parametrize("x", [[1.0, 3.0, 2.0, 5.0], [1.0, -1.0], [2.0, 3.0, 5.0, 7.0, 11.0, -4.0], [1.0, 1.0, 2.0]])
+@pytest.mark.parametrize("k", [10, 500, 530, 600, 1000, 1070])
+def test_tiny_differences_give_the_same_test(x: list[float], k: int) -> None:
+    """t and the effect size are scale-invariant, down to differences that are subnormal.
+
+    Scaling by 2^-k is exact (small integers times 2^-k are floats down to
+    2^-1074), so the tiny data are exactly the unit data, scaled. Before the
+    library rescaled the differences, k = 530 (|d| ~ 1e-159, squares ~ 1e-318)
+    gave t and effect * sqrt(N) differing in the 5th digit, and k >= 540 an
+    infinite t and p = 0, even for (1, -1) whose mean is 0 (t = 0, p = 1).
+    """
+    unit = paired_test("m", "u", "a", x, "b", [0.0] * len(x))
+    tiny = paired_test("m", "u", "a", [math.ldexp(v, -k) for v in x], "b", [0.0] * len(x))
+    assert (tiny.t_stat, tiny.p_value, tiny.effect_size, tiny.result) == (
+        unit.t_stat,
+        unit.p_value,
+        unit.effect_size,
+        unit.result,
+    )
+    assert math.isfinite(tiny.t_stat)
+    assert tiny.effect_size == pytest.approx(tiny.t_stat / math.sqrt(len(x)), rel=1e-14)
+
+
+def test_equal_differences_are_zero_variance_even_when_their_mean_rounds() -> None:
+    """0.1 + 0.1 + 0.1 != 0.3: the computed std of (0.1, 0.1, 0.1) is ~1e-17, not 0; still t = inf."""
+    assert float(np.std([0.1, 0.1, 0.1], ddof=1)) > 0.0
+    res = paired_test("m", "u", "gac", [0.1, 0.1, 0.1], "dc", [0.0, 0.0, 0.0])
+    assert res.t_stat == res.effect_size == math.inf and res.p_value == 0.0
+    assert res.result == "GAC>DC"
 
 
 # ---------------------------------------------------------------- degenerate
@@ -200,7 +283,8 @@ def test_paper_p_from_printed_t_agrees_to_two_digits(row: tuple) -> None:
 def test_paired_test_reproduces_a_paper_row(row: tuple) -> None:
     """Synthetic 17-subject data built to have the row's effect size give the row back."""
     _, metric, result, t_printed, dof, p_printed, effect = row
-    rng = np.random.default_rng(abs(hash(metric)) % 2**32)
+    # zlib.crc32, not hash(): str hashes change with PYTHONHASHSEED, i.e. from run to run
+    rng = np.random.default_rng(zlib.crc32(metric.encode()))
     noise = rng.standard_normal(N_SUBJECTS)
     noise = (noise - noise.mean()) / noise.std(ddof=1)  # mean 0, sd 1 exactly
     d = float(effect) + noise  # mean(d)/sd(d) = effect

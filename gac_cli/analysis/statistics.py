@@ -113,9 +113,12 @@ def paired_test(
     Returns:
         A :class:`PairedTest`. ``t_stat`` and ``p_value`` come from
         ``scipy.stats.ttest_rel(a, b)``; ``effect_size`` is
-        ``mean(a-b) / std(a-b, ddof=1)``. Degenerate data: when every
-        difference is exactly zero, ``t = 0, p = 1, effect = 0`` (scipy gives
-        NaN); when the differences are all equal and non-zero (zero variance),
+        ``mean(a-b) / std(a-b, ddof=1)``. Both are computed on the differences
+        scaled by a power of two when they are all below 0.5 in magnitude, so
+        that tiny differences (below ~1e-154, whose squares underflow) give the
+        same t as any other scale. Degenerate data: when every difference is
+        exactly zero, ``t = 0, p = 1, effect = 0`` (scipy gives NaN); when the
+        differences are all equal and non-zero (zero variance),
         ``t = effect = +-inf, p = 0``.
 
     Raises:
@@ -138,23 +141,38 @@ def paired_test(
 
     diff = xa - xb
     means = {a_name: float(np.mean(xa)), b_name: float(np.mean(xb))}
-    mean_d = float(np.mean(diff))
-    sd_d = float(np.std(diff, ddof=1))
 
     if np.all(diff == 0.0):
         t, p, effect = 0.0, 1.0, 0.0
-    elif sd_d == 0.0:
-        # Constant non-zero difference: the t statistic is infinite.
-        t = math.copysign(math.inf, mean_d)
+    elif np.all(diff == diff[0]):
+        # Constant non-zero difference: zero variance, the t statistic is infinite.
+        # Decided on the values, not on std(diff) == 0: the computed mean of n equal
+        # values is not always that value (mean of 0.1, 0.1, 0.1 = 0.10000000000000002),
+        # and the std is then a round-off of ~1e-17 |d| that would give t ~ 1e16 instead.
+        t = math.copysign(math.inf, float(diff[0]))
         p, effect = 0.0, t
     else:
+        # t and the effect size do not change when all differences are scaled by the
+        # same factor. Below |d| ~ 1e-154 the squares of the differences are subnormal
+        # floats (or underflow to 0), which keep few significant digits: std(diff) and
+        # scipy's variance (divided by N twice there) lose digits, or vanish and the
+        # data would read as a constant difference. Differences all below 0.5 are
+        # therefore scaled by a power of two (exact) to a largest |d| in [0.5, 1);
+        # larger ones are used as they are. Where nothing underflows, the scaling
+        # changes no bit of t, p or the effect size.
+        _, exp = np.frexp(np.max(np.abs(diff)))
+        if exp < 0:
+            diff = np.ldexp(diff, -exp)
+        mean_d = float(np.mean(diff))
+        sd_d = float(np.std(diff, ddof=1))  # > 0: the differences are not all equal
         with warnings.catch_warnings():
             # scipy warns on nearly identical data ("catastrophic cancellation");
             # the numbers are still the right ones for the data given.
             warnings.simplefilter("ignore", RuntimeWarning)
             from scipy import stats  # imported here: it costs ~0.6 s of start-up, and only the test needs it
 
-            res = stats.ttest_rel(xa, xb)
+            # = stats.ttest_rel(xa, xb), which is this test of xa - xb, on the scaled differences
+            res = stats.ttest_1samp(diff, 0.0)
         t, p = float(res.statistic), float(res.pvalue)
         effect = mean_d / sd_d
 

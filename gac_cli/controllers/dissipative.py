@@ -181,6 +181,9 @@ def effective_half_angle(theta: float, distance: float, d_tr: float) -> float:
     return theta
 
 
+EPS = float(np.finfo(float).eps)  #: machine epsilon
+
+
 def project_to_cone(z: ArrayLike, axis: ArrayLike, half_angle: float, radius: float) -> Array:
     """Euclidean projection of ``z`` onto ``{c : angle(c, axis) <= half_angle, |c| <= radius}``.
 
@@ -202,6 +205,10 @@ def project_to_cone(z: ArrayLike, axis: ArrayLike, half_angle: float, radius: fl
     a = float(z @ u)
     perp = z - a * u
     r = float(np.linalg.norm(perp))
+    if r <= 8.0 * EPS * float(np.linalg.norm(z)):
+        # z along +-axis: what is left of perp is round-off, nearly parallel to the axis, and normalising it
+        # would give a bogus edge (found by hypothesis: z = -axis returned a vector pointing along -axis)
+        perp, r = np.zeros(3), 0.0
     tan_th = math.tan(half_angle)
     if a >= 0.0 and r <= a * tan_th:  # inside the cone, includes z = 0
         w = z.copy()
