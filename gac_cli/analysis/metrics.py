@@ -17,10 +17,14 @@
   ``max_t [V(t) - V(0) - integral_0^t (F_h + F_env)^T v dt]``, with V from
   the plant's TRUE state (kinetic energy, and the controller's stored energy
   at the true psi*). It is positive only if the implementation is not
-  passive (up to time discretisation; see :data:`PASSIVITY_TOLERANCE_J`). A
-  run with fewer than two cycles has no residual ("no data", NaN), and
-  cycles where V is undefined (the paper's potential outside the tube) are
-  left out.
+  passive (up to time discretisation; see :data:`PASSIVITY_TOLERANCE_J`).
+  The work of disturbances (``RunLog.disturbance_work``: the drives' noise
+  and ripple, gravity the controller does not compensate; zero in a nominal
+  run) counts as that of another port. A run with fewer than two cycles has
+  no residual ("no data", NaN). Cycles where V is undefined (the paper's
+  potential outside the tube) cannot be checked: the residual is taken over
+  the others, and the run is **not passive** whatever it says
+  (:func:`is_passive`, ``SafetyMetrics.storage_undefined_cycles``).
 
 :func:`compute_safety` adds what docs/safety.md reports: time outside the
 tube and the longest excursion, joint speed and position limit violations,
@@ -95,24 +99,39 @@ UNITS = {
 
 
 def passivity_residual(log: RunLog) -> float:
-    """``max_t [V(t) - V(0) - W_in(t)]`` with ``W_in`` the port work (trapezoid rule), J.
+    """``max_t [V(t) - V(t0) - W_in(t)]`` with ``W_in`` the port work (trapezoid rule) since ``t0``, J.
 
-    NaN ("no data") for fewer than two cycles or when V is undefined at the start;
-    cycles with an undefined V (NaN) are left out of the maximum.
+    ``t0`` is the first cycle with a defined V (normally 0); the port work is
+    that of the hand and the environment plus the disturbances' work
+    (``RunLog.disturbance_work``). NaN ("no data") for fewer than two cycles
+    or when V is never defined; cycles with an undefined V (NaN) are left out
+    of the maximum (count them with :func:`undefined_storage_cycles`: they
+    make the run not passive).
     """
     n = len(log.t)
-    if n < 2 or not math.isfinite(float(log.storage[0])):
+    if n < 2:
         return math.nan
+    defined = np.flatnonzero(np.isfinite(log.storage))
+    if len(defined) == 0:
+        return math.nan
+    i0 = int(defined[0])
     f = log.wrench_operator + log.wrench_env
     v = log.v
     # power at the start and end of each cycle, with the force held over the cycle
     p0 = np.einsum("ij,ij->i", f[:-1], v[:-1])
     p1 = np.einsum("ij,ij->i", f[:-1], v[1:])
     w = np.concatenate(([0.0], np.cumsum(0.5 * (p0 + p1) * log.dt)))
-    r = log.storage - log.storage[0] - w
+    if len(log.disturbance_work) == n:
+        w = w + log.disturbance_work
+    r = log.storage[i0:] - log.storage[i0] - (w[i0:] - w[i0])
     if np.isnan(r).all():
         return math.nan
     return float(np.nanmax(r))
+
+
+def undefined_storage_cycles(log: RunLog) -> int:
+    """Cycles whose storage V is undefined (NaN: the paper's potential outside the tube): the check cannot hold there."""
+    return int(np.count_nonzero(~np.isfinite(log.storage)))
 
 
 def compute_metrics(result: SimulationResult) -> Metrics:
@@ -161,8 +180,16 @@ def _mean(x: Array) -> float:
     return float(np.mean(x))
 
 
-def is_passive(m: Metrics) -> bool | None:
-    """True when the passivity residual is within :data:`PASSIVITY_TOLERANCE_J`; None when there is no data."""
+def is_passive(m: Metrics, undefined_cycles: int = 0) -> bool | None:
+    """Whether the run passed the passivity check: the residual within :data:`PASSIVITY_TOLERANCE_J` and a storage
+    defined in every cycle (``undefined_cycles``: :func:`undefined_storage_cycles`).
+
+    False when some cycle's storage is undefined (there the check cannot hold,
+    whatever the other cycles say); None only when there is no data (fewer than
+    two cycles, or no cycle with a defined storage and none undefined).
+    """
+    if undefined_cycles > 0:
+        return False
     if math.isnan(m.passivity_residual_J):
         return None
     return bool(m.passivity_residual_J <= PASSIVITY_TOLERANCE_J) and math.isfinite(m.passivity_residual_J)
@@ -177,6 +204,8 @@ class SafetyMetrics(NamedTuple):
     longest_excursion_s: float  #: the longest stay outside, s (to the end of the run if it never came back)
     ends_inside: bool  #: the run's last cycle is inside the tube
     passivity_residual_J: float  #: as :func:`passivity_residual` (NaN: no data)
+    storage_undefined_cycles: int  #: cycles whose storage is undefined (> 0: not passive, :func:`is_passive`)
+    disturbance_work_J: float  #: work of the disturbances on the arm over the run (sim.faults), J
     saturated_steps: int  #: cycles with the torque at a joint limit
     max_torque_demand: float  #: the largest max_i |tau_i| / tau_limit_i the controller asked for
     speed_limit_steps: int  #: steps that ended with a joint above its speed limit
@@ -217,6 +246,8 @@ def compute_safety(result: SimulationResult) -> SafetyMetrics:
         longest_excursion_s=longest,
         ends_inside=bool(n and not log.psi[-1] >= 1.0),
         passivity_residual_J=passivity_residual(log),
+        storage_undefined_cycles=undefined_storage_cycles(log),
+        disturbance_work_J=float(log.disturbance_work[-1]) if n and len(log.disturbance_work) == n else 0.0,
         saturated_steps=int(log.saturated.sum()),
         max_torque_demand=float(np.max(log.torque_demand)) if n else 0.0,
         speed_limit_steps=int(result.speed_limit_steps),

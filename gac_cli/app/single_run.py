@@ -12,6 +12,7 @@ from gac_cli.app.output import dump_json, write_atomic
 from gac_cli.export.controller import make_backend_controller
 from gac_cli.export.record import StateRecorder, write_states_csv
 from gac_cli.robot.model import RobotModel
+from gac_cli.sim.faults import Faults
 from gac_cli.sim.human import DEFAULT_OPERATOR, SubjectParams
 from gac_cli.sim.run import SimulationResult, simulate
 from gac_cli.task.model import TaskModel
@@ -48,13 +49,15 @@ def run_single(
     operator: str = DEFAULT_OPERATOR,
     backend: str = "python",
     states_csv: bool = False,
+    faults: Faults | None = None,
 ) -> RunReport:
     """Simulate ``controller`` on ``task`` with ``subject`` as the operator model ``operator``.
 
     Writes ``out/run.npz``, ``summary.json`` (and figures); nothing is written when ``out`` is None.
     ``backend``: ``python`` (gac_cli.controllers) or ``c`` (the task's exported library, docs/export.md);
     ``states_csv``: also write ``out/states.csv``, what the controller read and commanded each cycle
-    (the input of an exported library's ``example``).
+    (the input of an exported library's ``example``). ``faults``: the loop's conditions
+    (:class:`~gac_cli.sim.faults.Faults`; the controller's model errors are applied to its robot model).
     ``video`` (.mp4 or .gif) renders the run offscreen afterwards at ``video_size`` (needs the
     ``video`` extra, checked before the run: :func:`gac_cli.analysis.video.require_video`).
     """
@@ -64,16 +67,26 @@ def run_single(
 
         require_video(video, video_size)
         recorder = FrameRecorder(label=f"{task.name} / {controller.upper()} / subject {subject.index}")
-    robot = RobotModel.load(task.spec.robot.model, task.tool)
-    ctrl = make_backend_controller(task, controller, backend, robot, solver=solver)
+    faults = faults if faults is not None else Faults()
+    robot = faults.model.apply(RobotModel.load(task.spec.robot.model, task.tool))
+    ctrl = make_backend_controller(task, controller, backend, robot, solver=solver, dt=faults.plant.period_s)
     hooks: list[Any] = [recorder] if recorder is not None else []
     states = StateRecorder() if states_csv and out is not None else None
     if states is not None:
         hooks.append(states)
     result = simulate(
-        task, ctrl, subject, operator=operator, seed=seed, duration=duration, progress=progress, hooks=hooks
+        task,
+        ctrl,
+        subject,
+        operator=operator,
+        seed=seed,
+        duration=duration,
+        progress=progress,
+        hooks=hooks,
+        faults=faults,
     )
     metrics = compute_metrics(result)
+    safety = compute_safety(result)
     summary: dict[str, Any] = {
         "task": task.name,
         "controller": ctrl.name,
@@ -85,9 +98,13 @@ def run_single(
         "status": result.status,
         "switch_times_s": result.switch_times,
         "metrics": metrics.as_dict(),
-        "passive": is_passive(metrics),  # None: no data (fewer than two cycles)
+        # None: no data (fewer than two cycles); False too when the storage is undefined in some cycle
+        "passive": is_passive(metrics, safety.storage_undefined_cycles),
         "passivity_tolerance_J": PASSIVITY_TOLERANCE_J,
-        "safety": compute_safety(result).as_dict(),  # docs/safety.md
+        "safety": safety.as_dict(),  # docs/safety.md
+        "faults": list(faults.specs),
+        "start_psi": result.start_psi,  # >= 1: the start is outside the tube (gac validate rejects the task)
+        "start_outside": not result.start_psi < 1.0,
         "wall_time_s": result.wall_time_s,
         "log": None,
         "figures": [],

@@ -400,7 +400,7 @@ def run_case(task: TaskModel, case: StressCase, controller: str, dirs: Direction
     q0 = start_pose(task, robot, q_init, dirs, case.start_psi) if case.start_psi is not None else None
     freq = case.frequency_hz
     hand = PushHand(task, profile(case.profile, freq), dirs, case.force_N, case.torque_Nm, case.gradient)
-    sensors = replace(case.sensors) if case.sensors is not None else None  # a fresh random stream per run
+    sensors = case.sensors  # simulate() resets it: the same random stream every run
     res = _simulate(task, controller, hand, case.delay_cycles, sensors, q0, DURATION_S)
     sm = compute_safety(res)
     log = res.log

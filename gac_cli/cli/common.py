@@ -82,6 +82,24 @@ def check_solver(model: Any, solver: str | None) -> None:
             fail(f"--solver {solver}: {exc}", EXIT_USAGE)
 
 
+def faults_or_exit(specs: list[str]) -> Any:
+    """The :class:`~gac_cli.sim.faults.Faults` of ``--fault NAME=VALUE`` options; a usage error (exit 2) naming the bad one."""
+    from gac_cli.sim.faults import parse_faults
+
+    try:
+        return parse_faults(specs)
+    except GacError as exc:
+        fail(f"--fault: {exc}", EXIT_USAGE)
+
+
+FAULT_HELP = (
+    "A fault of the loop, NAME=VALUE, repeatable (docs/cli.md, 'Faults'): delay=N (cycles beyond what the "
+    "controller is told), jitter=N, period=S, payload=KG[@x,y,z], torque-noise=NM, ripple=NM[@RAD], friction=X, "
+    "coulomb=NM, gravity=X, inertia=X (the controller's model), bias=FX,FY,FZ[,MX,MY,MZ], quantization=RAD, "
+    "noise=Q[,QDOT[,W]], stale=P, sensor-delay=N, spike=T[@J[:RAD]], seed=S."
+)
+
+
 def check_name(kind: str, name: str, valid: Any) -> str:
     """``name`` lower-cased if it is one of ``valid``, else a usage error listing them."""
     low = name.lower()

@@ -15,6 +15,7 @@ from gac_cli.cli.common import (
     EXIT_FAILED,
     EXIT_OK,
     EXIT_USAGE,
+    FAULT_HELP,
     MAX_SEED,
     MAX_SUBJECTS,
     app,
@@ -23,6 +24,7 @@ from gac_cli.cli.common import (
     console,
     err_console,
     fail,
+    faults_or_exit,
     load_task_or_exit,
     parse_backend,
     parse_controller,
@@ -89,6 +91,12 @@ def simulate_cmd(
     states_csv: bool = typer.Option(
         False, "--states-csv", help="Also write OUT/states.csv: what the controller read and commanded each cycle."
     ),
+    fault: list[str] = typer.Option([], "--fault", help=FAULT_HELP, metavar="NAME=VALUE"),
+    allow_outside_start: bool = typer.Option(
+        False,
+        "--allow-outside-start",
+        help="Run even when the start pose is outside the tube (gac validate rejects such a task); the run is flagged.",
+    ),
 ) -> None:
     """Simulate a simulated operator guiding the LWR4+ along a task, at 1 kHz.
 
@@ -96,8 +104,10 @@ def simulate_cmd(
     storage) and OUT/summary.json (and OUT/states.csv with --states-csv), prints
     the metrics and the passivity check.
     Exit code 1 when the run diverged (the plant's state is no longer finite;
-    psi* >= 1 and solver failures do not stop a run); the log up to that point
-    is still written.
+    psi* >= 1 and solver failures do not stop a run; the log up to that point
+    is still written), or when the start pose is outside the tube: the run is
+    refused, as gac validate rejects such a task (--allow-outside-start runs it,
+    flagged, and still exits 1).
     """
     from gac_cli.app.single_run import run_single
     from gac_cli.controllers import CONTROLLERS
@@ -107,8 +117,19 @@ def simulate_cmd(
     name = check_name("controller", controller, CONTROLLERS)
     person = check_name("operator model", operator, OPERATORS)
     vsize = _video_size_or_exit(video, video_size)  # before the run: a missing extra fails at once
+    faults = faults_or_exit(fault)
     model = load_task_or_exit(task)
     check_solver(model, solver)
+    from gac_cli.sim.run import start_psi
+
+    psi0 = start_psi(model)
+    if not psi0 < 1.0 and not allow_outside_start:
+        fail(
+            f"{model.name}: the start is outside the tube, psi(FK(q0), sigma0) = {psi0:.4g} >= 1, so gac validate "
+            "rejects this task (`gac q0` finds a q0 that starts on the task); --allow-outside-start runs it anyway, "
+            "flagged: the tube and the passivity claims do not apply to such a run",
+            EXIT_FAILED,
+        )
     subj = sample_population(subject + 1, seed)[subject]
     limit = duration if duration is not None else model.spec.simulation.duration_s
     vid: dict[str, Any] = {"video": video, "video_size": vsize}
@@ -126,6 +147,7 @@ def simulate_cmd(
                 operator=person,
                 backend=backend,
                 states_csv=states_csv,
+                faults=faults,
                 **vid,
             )
         else:
@@ -141,7 +163,7 @@ def simulate_cmd(
                 report = run_single(
                     model, name, subj, seed=seed, duration=duration, solver=solver, out=out, plot=plot,
                     progress=lambda t: prog.update(tid, completed=t), operator=person, backend=backend,
-                    states_csv=states_csv, **vid,
+                    states_csv=states_csv, faults=faults, **vid,
                 )  # fmt: skip
     except ValueError as exc:  # an unknown or unusable solver
         fail(str(exc), EXIT_USAGE)
@@ -151,7 +173,13 @@ def simulate_cmd(
         print_json(report.summary)
     else:
         print_summary(report.summary)
-    raise typer.Exit(EXIT_FAILED if report.diverged else EXIT_OK)
+    if report.summary.get("start_outside"):
+        err_console.print(
+            f"[bold yellow]warning:[/] the start was outside the tube (psi* = {psi0:.4g}): the run is not a test "
+            "of the tube or of passivity",
+            highlight=False,
+        )
+    raise typer.Exit(EXIT_FAILED if report.diverged or report.summary.get("start_outside") else EXIT_OK)
 
 
 def _video_size_or_exit(video: Path | None, size: str) -> tuple[int, int]:
@@ -191,6 +219,9 @@ def print_summary(summary: dict[str, Any]) -> None:
     t.add_column("metric")
     t.add_column("value", justify="right")
     passive = "no data" if summary["passive"] is None else "ok" if summary["passive"] else "NOT PASSIVE"
+    undefined = (summary.get("safety") or {}).get("storage_undefined_cycles", 0)
+    if undefined:
+        passive += f"; storage undefined in {undefined} cycles"
     rows = [
         ("status", summary["status"]),
         ("operator model", summary.get("operator", "")),

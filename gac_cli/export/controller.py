@@ -280,9 +280,11 @@ def make_backend_controller(
     solver: str | None = None,
     contacts: Mapping[str, Any] | None = None,
     dc: DCParameters | None = None,
+    dt: float | None = None,
 ) -> Controller:
     """The controller ``controller`` of ``model`` on a backend: ``python`` (gac_cli.controllers) or ``c`` (the export).
 
+    ``dt``: the control period, s (None: the FRI's 1 ms; the C library runs at 1 ms only).
     Raises UnknownNameError for another backend or controller name.
     """
     from gac_cli.controllers import DCController, make_controller
@@ -292,11 +294,16 @@ def make_backend_controller(
         raise UnknownNameError("backend", backend, BACKENDS)
     if robot is None:
         robot = RobotModel.load(model.spec.robot.model, model.tool)
+    options: dict[str, Any] = {} if dt is None else {"dt": dt}
     if backend == "c":
+        if dt is not None and dt != 1e-3:
+            from gac_cli.errors import GacError
+
+            raise GacError(f"the exported C library runs at a 1 ms period, not {dt:g} s: use --backend python")
         return make_c_controller(model, controller, robot, solver=solver, contacts=contacts, dc=dc)
     if dc is not None and controller.lower() == "dc":
-        return DCController(robot, solver, dc)
-    return make_controller(controller, robot, solver)
+        return DCController(robot, solver, dc, **options)
+    return make_controller(controller, robot, solver, **options)
 
 
 __all__ = ["BACKENDS", "CController", "library_for", "make_backend_controller", "make_c_controller"]

@@ -165,6 +165,8 @@ class RobotModel:
             self.data = self.model.createData()
         self.tool: Pose = Pose(np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0]))
         self.set_tool(tool if tool is not None else self.tool)
+        #: ``(gravity_scale, inertia_scale)`` of a model made wrong on purpose (:meth:`with_errors`); None: the file's
+        self.model_errors: tuple[float, float] | None = None
 
     # ------------------------------------------------------------ creation
 
@@ -174,6 +176,28 @@ class RobotModel:
         if name not in ROBOTS:
             raise GacError(f"unknown robot '{name}'; valid robot names: {', '.join(sorted(ROBOTS))}")
         return cls(name, _HERE / ROBOTS[name], tool)
+
+    def with_errors(self, gravity_scale: float = 1.0, inertia_scale: float = 1.0) -> RobotModel:
+        """A copy of this model that is wrong: gravity torques times ``gravity_scale``, link inertias times ``inertia_scale``.
+
+        Every link's mass and rotational inertia are scaled by ``inertia_scale``
+        (so ``M(q)`` is, but for the motors' armature, which is the drives' own),
+        and pinocchio's gravity vector by ``gravity_scale / inertia_scale`` so
+        that ``g(q)`` is exactly ``gravity_scale`` times the true one. For a
+        controller's model under test (:class:`~gac_cli.sim.faults.ModelErrors`).
+        """
+        other = RobotModel(self.name, self.mjcf_path, self.tool)
+        m = other.model
+        for i in range(1, m.njoints):
+            inertia = m.inertias[i]
+            m.inertias[i] = pin.Inertia(inertia.mass * inertia_scale, inertia.lever, inertia.inertia * inertia_scale)
+        gravity = m.gravity
+        gravity.linear = gravity.linear * (gravity_scale / inertia_scale)
+        m.gravity = gravity
+        other.data = m.createData()
+        other._tool_data = None
+        other.model_errors = (float(gravity_scale), float(inertia_scale))
+        return other
 
     def set_tool(self, tool: Pose) -> None:
         """Set the flange->tool transform (p in the flange frame [m], Q wxyz)."""
@@ -232,6 +256,10 @@ class RobotModel:
         M = pin.crba(self.model, self.data, np.asarray(q, float)).copy()
         M[self._lower] = M.T[self._lower]  # crba fills the upper triangle
         return M
+
+    def potential_energy(self, q: ArrayLike) -> float:
+        """Gravitational potential energy of the links at ``q``, J (pinocchio's, zero at the world origin's height)."""
+        return float(pin.computePotentialEnergy(self.model, self.data, np.asarray(q, float)))
 
     def kinetic_energy(self, q: ArrayLike, qdot: ArrayLike) -> float:
         """0.5 qdot^T M(q) qdot [J]."""

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -47,6 +47,10 @@ class RunLog:
     saturated: Array  #: the commanded torque was clipped in this cycle (n,)
     flags: Array  #: what the controller's cycle did, :class:`~gac_cli.controllers.safety.Flag` bits (n,)
     torque_demand: Array  #: max_i |tau_i| / tau_limit_i of the controller's torque before its limits (n,)
+    #: work done on the arm by disturbances up to each cycle's start, J (n,): the drives' noise and ripple and the
+    #: gravity the controller does not compensate (:mod:`gac_cli.sim.faults`); zeros in a nominal run, empty in a
+    #: log written before it existed
+    disturbance_work: Array = field(default_factory=lambda: np.zeros(0))
 
     def __len__(self) -> int:
         return len(self.t)
@@ -120,7 +124,7 @@ class LogRecorder(RunHook):
             "v": e((rows, 6)), "sigma": e((rows, m_max)), "psi": e(rows), "position_error": e(rows),
             "angle_error": e(rows), "wrench_operator": e((rows, 6)), "wrench_env": e((rows, 6)),
             "phase": e(rows, np.int8), "storage": e(rows), "saturated": e(rows, bool), "flags": e(rows, np.int32),
-            "torque_demand": e(rows),
+            "torque_demand": e(rows), "disturbance_work": e(rows),
         }  # fmt: skip
         self._n = 0
         self._shape = (nq, m_max)
@@ -143,7 +147,7 @@ class LogRecorder(RunHook):
         k = len(rows)
         if k == 0:
             return
-        t, phase, states, tau, w_op, model, world, storage, saturated, flags, demand = zip(*rows, strict=True)
+        t, phase, states, tau, w_op, model, world, storage, saturated, flags, demand, work = zip(*rows, strict=True)
         same = all(w is m for w, m in zip(world, model, strict=True))
         if self._model_is_world and not same:  # the controller's model is not the world's task: keep both
             for m in _MODEL:
@@ -187,4 +191,5 @@ class LogRecorder(RunHook):
         put("saturated", saturated)
         put("flags", flags)
         put("torque_demand", demand)
+        put("disturbance_work", work)
         self._n = j

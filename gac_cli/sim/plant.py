@@ -34,6 +34,7 @@ from gac_cli.errors import GacError, NumericalError
 from gac_cli.pose import Pose
 from gac_cli.robot.model import RobotModel
 from gac_cli.sim.environment import EnvironmentObject
+from gac_cli.sim.faults import PlantFaults, TorqueDisturbance
 from gac_cli.sim.native import ERRORS, OVER_SPEED, PAST_LIMIT, SATURATED, TORQUE_NOT_FINITE, NativeStep, native_plant
 from gac_cli.typing import Array
 
@@ -80,6 +81,13 @@ class Plant:
     the Python step, bit for bit, in one call. ``native``: None uses it when
     available (:attr:`native_reason` says why not), False never, True
     requires it (a :class:`~gac_cli.errors.GacError` when it cannot be used).
+
+    ``faults`` (:class:`~gac_cli.sim.faults.PlantFaults`) makes the arm differ
+    from its model file: a payload body at the tool, other joint friction,
+    noise and ripple on the acting torque (their work in
+    :attr:`disturbance_work`), a random extra delay per command (jitter).
+    ``delay_cycles`` is the whole actuation delay (the run adds the faults'
+    ``extra_delay_cycles`` to the delay the controller was told).
     """
 
     def __init__(
@@ -90,6 +98,7 @@ class Plant:
         substeps: int = 1,
         delay_cycles: int = FRI_DELAY_CYCLES,
         native: bool | None = None,
+        faults: PlantFaults | None = None,
     ):
         if substeps < 1 or not dt > 0:
             raise GacError(f"plant: need dt > 0 and substeps >= 1 (got dt={dt}, substeps={substeps})")
@@ -101,7 +110,17 @@ class Plant:
         self.substeps = int(substeps)
         self.delay_cycles = delay_cycles  #: cycles between a command and the period in which it acts
         self._queue: deque[Array] = deque()  # commanded torques not yet acting (oldest first)
-        self.model = _load_model(robot.mjcf_path)
+        self.faults = faults if faults is not None else PlantFaults()
+        self.model = _load_model(robot.mjcf_path, self.faults, robot.tool)
+        if self.faults.friction_scale != 1.0 or self.faults.coulomb_Nm:
+            self.model.dof_damping[:] *= self.faults.friction_scale
+            self.model.dof_frictionloss[:] = self.faults.coulomb_Nm
+        #: the drives' noise and ripple (None: the torque acts as commanded)
+        self._disturbance = TorqueDisturbance(self.faults, robot.nq) if self.faults.torque_disturbance else None
+        self._jitter = self.faults.jitter_cycles
+        self._jitter_rng = np.random.default_rng([self.faults.seed, 3])
+        self._pending: list[tuple[int, int, Array]] = []  # with jitter: (arrival step, sequence, torque)
+        self._acting: Array = np.zeros(robot.nq)  # with jitter: the torque that acts until a newer one arrives
         self.model.opt.timestep = self.dt / self.substeps
         # MuJoCo then computes the kinetic energy in each step (data.energy[1]): the passivity check reads it
         self.model.opt.enableflags |= int(mujoco.mjtEnableBit.mjENBL_ENERGY)
@@ -221,6 +240,16 @@ class Plant:
         mujoco.mj_forward(m, self.data)
 
     @property
+    def disturbance_work(self) -> float:
+        """Work of the drives' noise and ripple on the arm since :meth:`reset`, J (0 without them)."""
+        return self._disturbance.work if self._disturbance is not None else 0.0
+
+    @property
+    def potential(self) -> float:
+        """Gravitational potential energy of the current state, J, as MuJoCo computed it (payload included)."""
+        return float(self._energy[0])
+
+    @property
     def sim_time(self) -> float:
         return float(self.data.time)
 
@@ -240,6 +269,10 @@ class Plant:
         # until the first command arrives the arm is held by gravity compensation (the KRC's own, on the LWR4+)
         hold = self.robot.gravity(d.qpos)
         self._queue = deque(hold.copy() for _ in range(self.delay_cycles))
+        self._pending, self._acting = [], hold.copy()
+        self._jitter_rng = np.random.default_rng([self.faults.seed, 3])
+        if self._disturbance is not None:
+            self._disturbance.reset()
         pose, vel = self._tool_state()
         self._w_env = self._environment_wrench(pose, vel)
         w_env = self._w_env.copy()
@@ -262,14 +295,50 @@ class Plant:
         ``max_position_excess_rad``). Raises
         :class:`~gac_cli.errors.NumericalError` for a non-finite torque or state.
         """
-        d = self.data
         tau = self._own_copy(tau_cmd)
-        if self.delay_cycles:  # the queue holds the plant's own copies: the one that acts now needs no other
+        if self._jitter:
+            tau = self._arrived(tau)
+        elif self.delay_cycles:  # the queue holds the plant's own copies: the one that acts now needs no other
             self._queue.append(tau)
             tau = self._queue.popleft()
         w_op = self._zero6 if wrench_operator is None else np.asarray(wrench_operator, float)
+        if self._disturbance is not None:
+            return self._disturbed_step(tau, w_op)
         if self._native is not None:
             return self._step_native(self._native, tau, w_op)
+        return self._python_step(tau, w_op)
+
+    def _disturbed_step(self, tau: Array, w_op: Array) -> PlantState:
+        """A step with the drives' noise and ripple on the (clipped) torque; their work goes to :attr:`disturbance_work`."""
+        assert self._disturbance is not None
+        saturated = self._clip_torque(tau)
+        q_before = self._qpos.copy()
+        added = self._disturbance.apply(tau, q_before, self._tau_limit)
+        state = self._step_native(self._native, tau, w_op) if self._native is not None else self._python_step(tau, w_op)
+        self._disturbance.work += float(added @ (state.q - q_before))
+        state.saturated = state.saturated or saturated
+        return state
+
+    def _arrived(self, tau: Array) -> Array:
+        """With jitter: queue ``tau`` to arrive ``delay_cycles`` + U{0..jitter} steps from now; the newest arrived acts.
+
+        A command that arrives after a newer one is dropped (the interface
+        applies the newest reply it has); while nothing new has arrived the
+        last one is held.
+        """
+        k = self.steps
+        lag = self.delay_cycles + int(self._jitter_rng.integers(0, self._jitter + 1))
+        self._pending.append((k + lag, k, tau))
+        arrived = [p for p in self._pending if p[0] <= k]
+        if arrived:
+            newest = max(arrived, key=lambda p: p[1])
+            self._acting = newest[2]
+            self._pending = [p for p in self._pending if p[1] > newest[1]]
+        return self._acting.copy()
+
+    def _python_step(self, tau: Array, w_op: Array) -> PlantState:
+        """:meth:`step` after the delay queue, in Python (the reference of the compiled step)."""
+        d = self.data
         saturated = self._clip_torque(tau)
         self._ctrl[:] = tau
         for _ in range(self.substeps):
@@ -437,13 +506,21 @@ def _sensor_address(model: mujoco.MjModel, path: object) -> int:
     return adr[0]
 
 
-def _load_model(path: object) -> mujoco.MjModel:
+#: radius of the solid sphere whose inertia a payload gets, m
+PAYLOAD_RADIUS_M = 0.03
+
+
+def _load_model(path: object, faults: PlantFaults | None = None, tool: Pose | None = None) -> mujoco.MjModel:
     """The MJCF file's model plus four sensors that MuJoCo fills in mj_step1 (appended: contiguous).
 
     ``framepos`` of the tool site and of the last link's inertial frame are
     copies of ``site_xpos`` and ``xipos``; ``framelinvel``/``frameangvel`` of
     the site are ``mj_objectVelocity`` (world), bit for bit. Sensors do not
     act on the dynamics. Needs ``mujoco.MjSpec`` (MuJoCo >= 3.2).
+
+    A payload of ``faults`` becomes a body without geoms on the last link, at
+    its centre in the tool frame (``tool``: the flange->tool transform), with
+    the inertia of a solid sphere of :data:`PAYLOAD_RADIUS_M`.
     """
     if not hasattr(mujoco, "MjSpec"):
         raise GacError(f"the plant needs MuJoCo >= 3.2 (mujoco.MjSpec); this is {mujoco.__version__}")
@@ -464,4 +541,27 @@ def _load_model(path: object) -> mujoco.MjModel:
     ):
         sensor = spec.add_sensor()
         sensor.name, sensor.type, sensor.objtype, sensor.objname = name, typ, objtype, objname
+    if faults is not None and faults.payload_kg > 0.0:
+        _add_payload(spec, plain, body, faults, tool)
     return spec.compile()
+
+
+def _add_payload(spec: mujoco.MjSpec, plain: mujoco.MjModel, body: str, faults: PlantFaults, tool: Pose | None) -> None:
+    """A point-like payload body on ``body`` at ``faults.payload_com_m`` in the tool frame (see :func:`_load_model`)."""
+    flange = mujoco.mj_name2id(plain, mujoco.mjtObj.mjOBJ_SITE, FLANGE_SITE)
+    if flange < 0:
+        raise GacError(f"sites '{TOOL_SITE}' and '{FLANGE_SITE}' are required")
+    f_pos, f_quat = plain.site_pos[flange].copy(), plain.site_quat[flange].copy()
+    t_p = np.zeros(3) if tool is None else np.asarray(tool.p, float)
+    t_q = np.array([1.0, 0.0, 0.0, 0.0]) if tool is None else np.asarray(tool.Q, float)
+    r_f, r_t = np.zeros(9), np.zeros(9)
+    mujoco.mju_quat2Mat(r_f, f_quat)
+    mujoco.mju_quat2Mat(r_t, t_q)
+    pos = f_pos + r_f.reshape(3, 3) @ (t_p + r_t.reshape(3, 3) @ np.asarray(faults.payload_com_m, float))
+    m = float(faults.payload_kg)
+    inertia = 0.4 * m * PAYLOAD_RADIUS_M**2
+    payload = spec.body(body).add_body(name="_gac_payload", pos=pos.tolist())
+    payload.explicitinertial = True
+    payload.mass = m
+    payload.ipos = [0.0, 0.0, 0.0]
+    payload.inertia = [inertia] * 3

@@ -46,6 +46,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import NamedTuple, Protocol, cast
@@ -60,6 +61,7 @@ from gac_cli.nearest.evaluators import make_evaluator
 from gac_cli.nearest.tracker import NearestPoseTracker
 from gac_cli.robot.model import RobotModel
 from gac_cli.sim.environment import objects_from_spec
+from gac_cli.sim.faults import Faults
 from gac_cli.sim.hooks import RunHook
 from gac_cli.sim.human import DEFAULT_OPERATOR, Operator, SubjectParams, default_subject, make_operator
 from gac_cli.sim.log import LogRecorder, RunLog
@@ -74,6 +76,8 @@ DT = 1e-3  #: control period of the LWR4+ FRI loop, s
 SETTLE_SPEED_M_S = 0.01  #: the tool counts as settled below this speed...
 SETTLE_RATE_RAD_S = 0.05  #: ...and this angular rate...
 SETTLE_TIME_S = 0.3  #: ...held for this long at the goal
+#: ...or, when the tool vibrates in place (torque noise), its mean velocity over this window is below them, s
+SETTLE_WINDOW_S = 0.1
 
 #: Flag.TORQUE as a plain int for the per-cycle test: an ``&`` with an IntFlag member runs enum's Python code
 #: (8.7k instructions against ~50, valgrind; about 2 % of a paper's-law cycle, bench/instructions.py)
@@ -110,6 +114,7 @@ class Cycle(NamedTuple):
     saturated: bool  #: the torque was at a joint limit (clipped by the plant or limited by the controller)
     flags: int = 0  #: what the controller's cycle did (:class:`~gac_cli.controllers.safety.Flag` bits)
     torque_demand: float = 0.0  #: the controller's max_i |tau_i| / tau_limit_i before its torque limits
+    disturbance_work: float = 0.0  #: work of the disturbances on the arm up to the cycle's start, J (sim.faults)
 
 
 @dataclass
@@ -137,6 +142,8 @@ class SimulationResult:
     controller_errors: int = 0  #: exceptions caught on the control path (a safe stop each)
     rejected_samples: int = 0  #: measurements the controller rejected as implausible
     delay_cycles: int = 0  #: the plant's actuation delay, cycles
+    #: psi(x0, sigma0) of the world's first phase at the start pose, as ``gac validate`` checks it (>= 1: outside)
+    start_psi: float = 0.0
 
 
 class GuidedRun:
@@ -157,6 +164,13 @@ class GuidedRun:
             (:class:`~gac_cli.sim.sensors.SensorFaults`); None: the controller
             reads the true state. The operator and the reported errors always
             use the true state, and the passivity check the true psi*.
+        faults: the loop's conditions (:class:`~gac_cli.sim.faults.Faults`):
+            the plant's (payload, torque noise and ripple, friction, a delay
+            beyond ``delay_cycles`` and jitter, the control period, which
+            replaces ``dt``) and sensor faults after those of ``sensors``. The
+            controller's model errors are applied where it is built
+            (:func:`simulate`); the run only accounts for the gravity it does not
+            compensate.
     """
 
     def __init__(
@@ -172,6 +186,7 @@ class GuidedRun:
         dt: float = DT,
         delay_cycles: int | None = None,
         sensors: SensorFaults | None = None,
+        faults: Faults | None = None,
     ):
         self.world = task
         self.model = task if model is None else model
@@ -182,7 +197,9 @@ class GuidedRun:
             )
         self.controller = controller
         self.operator = operator
-        self.dt = float(dt)
+        self.faults = faults if faults is not None else Faults()
+        plant_faults = self.faults.plant
+        self.dt = float(plant_faults.period_s if plant_faults.period_s is not None else dt)
         self.duration = float(duration if duration is not None else task.spec.simulation.duration_s)
         self.n_max = int(round(self.duration / self.dt))
         self.q_init = np.radians(task.spec.robot.q0_deg) if q0 is None else np.asarray(q0, float)
@@ -192,14 +209,19 @@ class GuidedRun:
             RobotModel.load(task.spec.robot.model, task.tool),
             objects_from_spec(task.spec.environment),
             dt=self.dt,
-            delay_cycles=FRI_DELAY_CYCLES if delay_cycles is None else delay_cycles,
+            delay_cycles=(FRI_DELAY_CYCLES if delay_cycles is None else delay_cycles) + plant_faults.extra_delay_cycles,
+            faults=plant_faults,
         )
         for ph in (*self.model.phases, *self.world.phases):  # compile/load evaluators now, not inside the loop
             make_evaluator(ph)
-        self.sensors = sensors
+        self.sensors = self.faults.sensor_set(self.dt, sensors)
         self._separate_world = self.model is not self.world
-        #: the controller may see something else than the truth: the true psi* needs trackers of its own
-        self._truth = sensors is not None and sensors.faulty
+        #: any sensor model may hand the controller something else than the truth (whatever it says of itself):
+        #: the true psi* then needs trackers of its own
+        self._truth = self.sensors is not None
+        #: the controller's gravity is not the arm's (a payload, a wrong model): its work is a disturbance's
+        self._gravity_gap = plant_faults.payload_kg > 0.0 or getattr(controller.robot, "model_errors", None) is not None
+        self._disturbed = self._gravity_gap or plant_faults.torque_disturbance
         self._t_controller = self._t_operator = self._t_world = self._t_plant = 0.0
 
     # ------------------------------------------------------------------ state
@@ -246,12 +268,14 @@ class GuidedRun:
         self.completed = False
         self.switch_times: list[float] = []
         self._settle_since: float | None = None
+        self._poses: deque[tuple[Array, Array]] = deque(maxlen=max(1, int(round(SETTLE_WINDOW_S / self.dt))) + 1)
         self._t_controller = self._t_operator = self._t_world = self._t_plant = 0.0
         self._nearest_before = self.controller.nearest_time_s
         self._errors_before = self.controller.errors
         self._rejected_before = self.controller.guard.rejected
         if self.sensors is not None:
             self.sensors.reset()
+        self._gap0 = self._uncompensated_potential(self._state) if self._gravity_gap else 0.0
         self._begin_phase(0.0)
         for h in self.hooks:
             h.on_reset(self)
@@ -287,6 +311,7 @@ class GuidedRun:
         model_info = cast(CycleInfo, ctrl.info)  # set by every command()
         world: Tracking = self._world_tracker.update(state.tool) if self._separate_world or self._truth else model_info
         storage = self.plant.kinetic + ctrl.potential_energy(self._true_model_psi(state, world))
+        work = self._disturbance_work(state) if self._disturbed else 0.0
         c3 = time.perf_counter()
         flags = model_info.flags
         limited = bool(flags & _TORQUE)
@@ -294,7 +319,7 @@ class GuidedRun:
             new = self.plant.step(tau, w_op)
         except NumericalError as exc:
             demand = model_info.torque_demand
-            cycle = Cycle(t, self._phase, state, tau, w_op, model_info, world, storage, limited, flags, demand)
+            cycle = Cycle(t, self._phase, state, tau, w_op, model_info, world, storage, limited, flags, demand, work)
             for h in self.hooks:
                 h.on_cycle(self, cycle)
             return self._end(f"diverged: {exc}")
@@ -304,13 +329,13 @@ class GuidedRun:
         self._t_world += c3 - c2
         self._t_plant += c4 - c3
         saturated = new.saturated or limited
-        cycle = Cycle(
-            t, self._phase, state, tau, w_op, model_info, world, storage, saturated, flags, model_info.torque_demand
-        )
+        demand = model_info.torque_demand
+        cycle = Cycle(t, self._phase, state, tau, w_op, model_info, world, storage, saturated, flags, demand, work)
         for h in self.hooks:
             h.on_cycle(self, cycle)
         self._state = new
         self._k += 1
+        self._poses.append((new.tool.p, new.tool.Q))
         t_next = self._k * self.dt
         if self._switch is not None and self._switch_holds(model_info.sigma, new):
             self._phase += 1
@@ -329,6 +354,21 @@ class GuidedRun:
         if self._k >= self.n_max:
             return self._end("time limit")
         return False
+
+    def _uncompensated_potential(self, state: PlantState) -> float:
+        """``U = PE_true - PE_model`` at the state the plant is in, J: the potential of the gravity left uncompensated."""
+        return self.plant.potential - self.controller.robot.potential_energy(state.q)
+
+    def _disturbance_work(self, state: PlantState) -> float:
+        """Work of the disturbances on the arm from the start to ``state`` (the current one), J (sim.faults).
+
+        The drives' noise and ripple (the plant's count) and the uncompensated
+        gravity, ``-(U - U0)`` with :meth:`_uncompensated_potential`.
+        """
+        work = self.plant.disturbance_work
+        if self._gravity_gap:
+            work += self._gap0 - self._uncompensated_potential(state)
+        return work
 
     def _true_model_psi(self, state: PlantState, world: Tracking) -> float | None:
         """psi* of the TRUE tool pose on the controller's model (None: the controller's own value is the true one)."""
@@ -378,7 +418,24 @@ class GuidedRun:
         if 2.0 * math.acos(min(1.0, abs(float(state.tool.Q @ goal.Q)))) > tol_a:
             return False
         v = state.tool_velocity
-        return math.hypot(*v[:3]) < SETTLE_SPEED_M_S and math.hypot(*v[3:]) < SETTLE_RATE_RAD_S
+        if math.hypot(*v[:3]) < SETTLE_SPEED_M_S and math.hypot(*v[3:]) < SETTLE_RATE_RAD_S:
+            return True
+        return self._still_on_average()
+
+    def _still_on_average(self) -> bool:
+        """The tool's mean velocity over the last :data:`SETTLE_WINDOW_S` is below the settle thresholds.
+
+        What a person sees as still: a tool that only vibrates in place (the
+        drives' torque noise at 1 kHz) is settled although its instantaneous
+        velocity never is.
+        """
+        poses = self._poses
+        if len(poses) < poses.maxlen:  # type: ignore[operator]
+            return False
+        (p0, Q0), (p1, Q1) = poses[0], poses[-1]
+        window = (len(poses) - 1) * self.dt
+        angle = 2.0 * math.acos(min(1.0, abs(float(Q0 @ Q1))))
+        return math.dist(p0, p1) < SETTLE_SPEED_M_S * window and angle < SETTLE_RATE_RAD_S * window
 
     # ------------------------------------------------------------- result
 
@@ -409,7 +466,24 @@ class GuidedRun:
             controller_errors=ctrl.errors - self._errors_before,
             rejected_samples=ctrl.guard.rejected - self._rejected_before,
             delay_cycles=self.plant.delay_cycles,
+            start_psi=start_psi(self.world, self.q_init, self.plant.robot),
         )
+
+
+def start_psi(task: TaskModel, q0: Array | None = None, robot: RobotModel | None = None) -> float:
+    """``psi(FK(q0), sigma0)`` of the first phase anchored at the start pose: the check ``gac validate`` makes.
+
+    At 1 or more the start is outside the tube (validate rejects the task);
+    ``q0`` defaults to the task's ``robot.q0_deg``.
+    """
+    robot = RobotModel.load(task.spec.robot.model, task.tool) if robot is None else robot
+    q = np.radians(task.spec.robot.q0_deg) if q0 is None else np.asarray(q0, float)
+    x = robot.fk(q)
+    x0 = np.concatenate((x.p, x.Q))
+    ph = task.phases[0]
+    if float(x0[3:] @ ph.desired(ph.sigma0, x0).Q) < 0:
+        x0[3:] *= -1
+    return float(ph.psi(ph.sigma0, x0, x0))
 
 
 def simulate(
@@ -426,6 +500,7 @@ def simulate(
     hooks: Sequence[RunHook] = (),
     delay_cycles: int | None = None,
     sensors: SensorFaults | None = None,
+    faults: Faults | None = None,
 ) -> SimulationResult:
     """Run one guided task and return its log; never raises for divergence (the status says it).
 
@@ -446,19 +521,34 @@ def simulate(
         q0: initial joints, rad (default: the task's ``robot.q0_deg``).
         progress: called with the simulated time every 0.5 s.
         hooks: extra run hooks (:mod:`gac_cli.sim.hooks`), e.g. a video's frame recorder.
-        delay_cycles: the plant's actuation delay, cycles (default: the LWR4+ FRI loop's, one);
-            a controller built here from its name is told the same delay.
+        delay_cycles: the actuation delay the controller is told, cycles (default: the LWR4+ FRI
+            loop's, one); a controller built here from its name is told it, and the plant delays
+            by it plus ``faults.plant.extra_delay_cycles``.
         sensors: measurement faults between the plant and the controller (default: none).
+        faults: the loop's conditions (:class:`~gac_cli.sim.faults.Faults`, :func:`~gac_cli.sim.faults.parse_faults`):
+            the plant's, the controller model's (applied to a controller built here from its name;
+            a controller passed as an object must have been built on ``faults.model.apply(robot)``)
+            and sensor faults (after ``sensors``).
     """
     wall0 = time.perf_counter()
     own_model = task if model is None else model
     delay = FRI_DELAY_CYCLES if delay_cycles is None else delay_cycles
+    faults = faults if faults is not None else Faults()
+    dt = faults.plant.period_s if faults.plant.period_s is not None else DT
     if isinstance(controller, str):
-        robot = RobotModel.load(own_model.spec.robot.model, own_model.tool)
-        controller = make_controller(controller, robot, delay_cycles=delay)
+        robot = faults.model.apply(RobotModel.load(own_model.spec.robot.model, own_model.tool))
+        controller = make_controller(controller, robot, delay_cycles=delay, dt=dt)
+    elif faults.model.active and getattr(controller.robot, "model_errors", None) != (
+        faults.model.gravity_scale,
+        faults.model.inertia_scale,
+    ):
+        raise GacError(
+            "simulate: faults.model describes a wrong controller model, but the controller object was not built on "
+            "it: pass the controller by name, or build it on faults.model.apply(robot)"
+        )
     if operator is None or isinstance(operator, str):
         subject = default_subject() if subject is None else subject
-        operator = make_operator(DEFAULT_OPERATOR if operator is None else operator, subject, dt=DT)
+        operator = make_operator(DEFAULT_OPERATOR if operator is None else operator, subject, dt=dt)
     run = GuidedRun(
         task,
         controller,
@@ -469,6 +559,7 @@ def simulate(
         hooks=hooks,
         delay_cycles=delay,
         sensors=sensors,
+        faults=faults,
     )
     run.run(progress)
     result = run.result(seed=seed, subject=subject.index if subject is not None else None)
@@ -476,4 +567,4 @@ def simulate(
     return result
 
 
-__all__ = ["DT", "Cycle", "GuidedRun", "SimulationResult", "simulate"]
+__all__ = ["DT", "Cycle", "GuidedRun", "SimulationResult", "simulate", "start_psi"]
