@@ -24,7 +24,7 @@ import numpy as np
 import pytest
 from helpers import TASK_FILES, library_task, run_gac
 
-from gac_cli.controllers import FRIState, make_controller
+from gac_cli.controllers import FRIState, GACController, make_controller
 from gac_cli.export import binding
 from gac_cli.export.controller import make_c_controller
 from gac_cli.export.generate import default_library_name, generate, max_evaluations
@@ -70,27 +70,54 @@ class Agreement(NamedTuple):
     run_tau: float  #: the fresh Python controller against the recorded run (must be 0: the replay is faithful)
     cycles: int
     max_iterations: int
+    #: cycles whose safe-GAC state differs: the delay level (GACController.level), the delay estimator's lag or
+    #: plausible delays (0 for the other controllers)
+    levels_differ: int = 0
+    observer: float = 0.0  #: the port observer's worst account (PortObserver.energy), relative to 1 mJ
+    level_changes: int = 0  #: cycles in which Python's level changed
+    level_downs: int = 0  #: ... of them, the steps down
+    stale: int = 0  #: cycles the library saw as stale packets (the same q and qdot again)
+    damping_scale: float = 0.0  #: max |C - Python| of the share of D and Dq the loop renders (law_damping_scale)
+    least_scale: float = 1.0  #: the smallest such share Python used
+    error_cycles: int = 0  #: cycles the library flagged ERROR (a safe stop where the Python law raised)
 
 
-def replay(task_name: str, controller: str, states: RecordedStates, *, kinematics_in_c: bool = True) -> Agreement:
-    """Step a fresh Python controller and the C library through ``states`` in lockstep (see the module docstring)."""
+def replay(
+    task_name: str,
+    controller: str,
+    states: RecordedStates,
+    *,
+    kinematics_in_c: bool = True,
+    switch_in_c: bool = True,
+    **options: Any,
+) -> Agreement:
+    """Step a fresh Python controller and the C library through ``states`` in lockstep (see the module docstring).
+
+    ``switch_in_c``: the library switches phases by itself (from ``states.wrench_contact``); False: it is told
+    where the run switched (``NAME_start_phase``), as the Python controller is. ``options``: the controller's
+    (``delay_cycles``, ``delay_margin``), for both.
+    """
     task = library_task(task_name)
     robot = RobotModel.load(task.spec.robot.model, task.tool)
-    py = make_controller(controller, robot)
+    py = make_controller(controller, robot, **options)
     lib = exported(task_name, with_kinematics=True)
-    ctx = lib.context(lib.params(controller))
+    ctx = lib.context(lib.params(controller, **options))
     assert ctx.start_phase(0, states.anchors[0]) == 0
     py.start_phase(task.phases[0], states.anchors[0])
     rng = np.random.default_rng(7)
-    d_tau = d_psi = d_sig = d_en = run_tau = 0.0
+    d_tau = d_psi = d_sig = d_en = run_tau = d_obs = d_scale = 0.0
+    least_scale = 1.0
     tau_scale = max(1.0, float(np.max(np.abs(states.tau))))
-    flags_differ = phases_differ = 0
+    flags_differ = phases_differ = levels_differ = level_changes = level_downs = stale = error_cycles = 0
     max_it = 0
     phase = 0
+    level = 0
     for k in range(len(states)):
         if states.phase[k] != phase:  # the run switched at the end of the previous cycle
             phase = int(states.phase[k])
             py.start_phase(task.phases[phase], states.anchors[phase])
+            if not switch_in_c:
+                assert ctx.start_phase(phase, states.anchors[phase]) == 0
         st = FRIState(float(states.t[k]), states.q[k], states.qdot[k], states.wrench_ext[k])
         tau_py = py.command(st)
         ctx.input.t = st.t
@@ -107,6 +134,19 @@ def replay(task_name: str, controller: str, states: RecordedStates, *, kinematic
         assert info is not None
         phases_differ += int(out.phase != phase)
         flags_differ += int(out.flags != info.flags)
+        error_cycles += int(bool(out.flags & 512))
+        if isinstance(py, GACController):
+            est = py.delay_estimator
+            plausible = sum(1 << j for j in est.plausible)
+            levels_differ += int((out.level, out.delay_lag, out.delay_plausible) != (py.level, est.lag, plausible))
+            d_obs = max(d_obs, abs(out.observer_energy - py.observer.energy) / 1e-3)
+            level_changes += int(py.level != level)
+            level_downs += int(py.level < level)
+            level = py.level
+            stale += int(out.stale)
+            if py.safety:
+                d_scale = max(d_scale, abs(out.law_damping_scale - py.law_damping_scale))
+                least_scale = min(least_scale, py.law_damping_scale)
         max_it = max(max_it, int(out.iterations))
         d_tau = max(d_tau, float(np.max(np.abs(ctx.tau_total - tau_py))) / tau_scale)
         run_tau = max(run_tau, float(np.max(np.abs(tau_py - states.tau[k]))))
@@ -125,13 +165,17 @@ def replay(task_name: str, controller: str, states: RecordedStates, *, kinematic
             assert math.isfinite(a) == math.isfinite(b)
             if math.isfinite(b):
                 d_en = max(d_en, abs(a - b) / max(1e-3, abs(b)))
-    return Agreement(d_tau, d_psi, d_sig, d_en, flags_differ, phases_differ, run_tau, len(states), max_it)
+    return Agreement(
+        d_tau, d_psi, d_sig, d_en, flags_differ, phases_differ, run_tau, len(states), max_it, levels_differ, d_obs,
+        level_changes, level_downs, stale, d_scale, least_scale, error_cycles,
+    )  # fmt: skip
 
 
 def assert_agrees(a: Agreement, tol: float = 1e-9) -> None:
     assert a.run_tau == 0.0  # the fresh Python controller reproduces the recorded run bit for bit
-    assert a.phases_differ == 0 and a.flags_differ == 0, a
-    assert a.tau <= tol and a.psi <= tol and a.sigma <= tol and a.energy <= tol, a
+    assert a.phases_differ == 0 and a.flags_differ == 0 and a.levels_differ == 0, a
+    assert a.tau <= tol and a.psi <= tol and a.sigma <= tol and a.energy <= tol and a.observer <= tol, a
+    assert a.damping_scale <= tol, a
     assert a.max_iterations <= 30
 
 
@@ -156,6 +200,119 @@ def test_folding_replay_agrees_through_the_contact_switch(controller):
 def test_replay_with_the_arms_kinematics_as_input():
     """``NAME_step`` from pose, J, M, g given by the arm's interface (here pinocchio) instead of its own chain."""
     assert_agrees(replay("cutting", "gac", recorded("cutting", "gac", 1.5), kinematics_in_c=False))
+
+
+class _Reader(GACController):
+    """A safe GAC that records what it read and did (a run's :class:`RecordedStates`, stale packets included).
+
+    With ``stale`` it sees, that often, the previous packet again instead of the new one (a lost update, as
+    the FRI delivers it: the same q, qdot and wrench with a new time).
+    """
+
+    def __init__(self, robot: RobotModel, phases: list[Any], stale: float = 0.0, **options: Any):
+        super().__init__(robot, **options)
+        self.phases, self.stale, self.rng = phases, stale, np.random.default_rng(3)
+        self.rows: list[tuple[FRIState, int, np.ndarray]] = []
+        self.anchors: list[np.ndarray] = []
+
+    def start_phase(self, phase: Any, anchor: Any, sigma0: Any = None) -> None:
+        self.anchors.append(np.array(anchor, float))
+        super().start_phase(phase, anchor, sigma0)
+
+    def command(self, state: FRIState) -> np.ndarray:
+        if self.rows and self.rng.uniform() < self.stale:
+            last = self.rows[-1][0]
+            state = FRIState(state.t, last.q.copy(), last.qdot.copy(), last.wrench_ext.copy())
+        else:
+            state = FRIState(state.t, np.array(state.q, float), np.array(state.qdot, float), np.array(state.wrench_ext))
+        tau = super().command(state)
+        self.rows.append((state, next(i for i, p in enumerate(self.phases) if p is self.phase), tau.copy()))
+        return tau
+
+    def states(self) -> RecordedStates:
+        n, nan = len(self.rows), np.full(len(self.rows), np.nan)
+        st = [r[0] for r in self.rows]
+        return RecordedStates(
+            np.array([s.t for s in st]), np.array([r[1] for r in self.rows]), np.array([s.q for s in st]),
+            np.array([s.qdot for s in st]), np.array([s.wrench_ext for s in st]), np.zeros((n, 6)),
+            np.array([r[2] for r in self.rows]), nan, np.full((n, 1), np.nan), np.zeros(n, int), nan, self.anchors,
+        )  # fmt: skip
+
+
+def read_run(task_name: str, duration: float, plant_delay: int, stale: float = 0.0, **options: Any) -> RecordedStates:
+    """What a safe GAC told ``options`` (``delay_cycles``, ``delay_margin``) read in a run whose plant delays by
+    ``plant_delay`` cycles, with a share ``stale`` of stale packets."""
+    task = library_task(task_name)
+    robot = RobotModel.load(task.spec.robot.model, task.tool)
+    reader = _Reader(robot, list(task.phases), stale, **options)
+    simulate(task, reader, duration=duration, delay_cycles=plant_delay)
+    return reader.states()
+
+
+def test_safe_gac_delay_levels_agree_with_python():
+    """A plant five cycles slower than the library was told, 2 % stale packets, folding through its switch: the
+    port observer raises the delay level (to 1 at 3.6 s, 2 at 5.9 s) and, once the arm's response rules the
+    longest delay out and the quiet time has passed, steps it down (9.9 s); the library does the same in the same
+    cycles (levels, the delay estimator's lag and plausible delays, the observer's account, flags, torques)."""
+    states = read_run("folding", 10.5, plant_delay=6, stale=0.02)
+    assert set(states.phase.tolist()) == {0, 1}
+    a = replay("folding", "gac", states, switch_in_c=False)
+    assert_agrees(a)
+    # what the run must exercise (if the Python law changes so that it no longer does, pick a harsher run)
+    assert a.level_changes - a.level_downs >= 1 and a.level_downs >= 1 and a.stale > 0, a
+
+
+@pytest.mark.parametrize(
+    ("task", "duration", "told", "margin", "plant"),
+    [("folding", 3.5, 0, 2, 3), ("folding", 3.0, 1, 3, 6), ("folding", 3.0, 2, 1, 4), ("cutting", 2.0, 3, 3, 7),
+     ("cutting", 1.0, 4, 0, 4)],
+)  # fmt: skip
+def test_safe_gac_other_delays_and_margins_agree_with_python(task, duration, told, margin, plant):
+    """Other told delays and margins: their own render tables, observer accounts and delay estimator."""
+    options = {"delay_cycles": told, "delay_margin": margin}
+    states = read_run(task, duration, plant_delay=plant, **options)
+    assert_agrees(replay(task, "gac", states, switch_in_c=False, **options))
+
+
+def _damped_cutting(tmp_path: Any) -> str:
+    """cutting with a joint damping Dq of 8 Nms/rad: at the wrist its rate per period is beyond the render
+    tables' last (safety.EXTRA_GRID)."""
+    from helpers import ROOT
+
+    text = (ROOT / "task_library" / "cutting.yaml").read_text()
+    assert "Dq: 0.0," in text
+    path = tmp_path / "cutting_damped.yaml"
+    path.write_text(text.replace("name: cutting", "name: cutting_damped", 1).replace("Dq: 0.0,", "Dq: 8.0,"))
+    return str(path)
+
+
+def test_safe_gac_scales_a_damping_the_loop_cannot_render(tmp_path):
+    """A joint damping beyond what the loop renders: the safe GAC scales D and Dq down (law_damping_scale), the
+    library by the same share."""
+    path = _damped_cutting(tmp_path)
+    a = replay(path, "gac", recorded(path, "gac", 1.0))
+    assert_agrees(a)
+    assert a.least_scale < 0.5, a
+
+
+def test_safe_gac_render_bound_of_zero_agrees_without_errors(tmp_path):
+    """Told 3 cycles of delay, the damped cutting: the law's own damping (scaled to the tables' last rate) is beyond
+    what a 3-cycle loop renders and the robust bound is 0: the barrier holds nothing there (no stiffness is stable),
+    neither side raises or stops (no ERROR cycle), and the library agrees with Python cycle by cycle."""
+    path = _damped_cutting(tmp_path)
+    options = {"delay_cycles": 3, "delay_margin": 2}
+    a = replay(path, "gac", read_run(path, 1.0, plant_delay=3, **options), switch_in_c=False, **options)
+    assert_agrees(a)
+    assert a.error_cycles == 0, a
+
+
+def test_delay_margin_is_checked():
+    lib = exported("cutting")
+    for margin in (-1, lib.max_margin + 1):
+        p = lib.params("gac", delay_margin=margin)
+        with pytest.raises(Exception, match="refused"):
+            lib.context(p)
+    assert lib.default_params().delay_margin == 2  # gac.py DELAY_MARGIN
 
 
 @pytest.mark.slow

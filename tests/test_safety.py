@@ -23,7 +23,6 @@ from gac_cli.controllers.safety import (
     BarrierShape,
     Flag,
     MeasurementGuard,
-    PassivityObserver,
     knee_psi,
     limit_torque,
     operational_space,
@@ -184,23 +183,6 @@ def test_operational_space_matches_mujoco(cutting):
 
 
 # --------------------------------------------------------------------------- passivity observer
-
-
-def test_passivity_observer_sees_generated_energy():
-    """Storage that grows without input is a deficit (beyond the dead band); a dissipating one is not."""
-    obs = PassivityObserver()
-    w, v = np.zeros(6), np.zeros(6)
-    assert obs.update(1.0, w, v, 1e-3) == 0.0
-    assert obs.update(1.0 + 5e-4, w, v, 1e-3) == 0.0  # within the dead band
-    assert obs.update(1.01, w, v, 1e-3) == pytest.approx(0.01)
-    assert obs.damping(0.01, 1.0) == pytest.approx(0.005) and obs.damping(1.0, 1.0) == obs.c_max
-    obs.reset()
-    f = np.array([10.0, 0, 0, 0, 0, 0])
-    vel = np.array([0.1, 0, 0, 0, 0, 0])
-    obs.update(0.0, f, vel, 1e-3)
-    for i in range(1, 100):  # 1 W in, 0.5 W stored: passive, the reserve fills up to its cap
-        assert obs.update(0.5e-3 * i, f, vel, 1e-3) == 0.0
-    assert 0 < obs.energy <= obs.reserve_J
 
 
 # --------------------------------------------------------------------------- measurements

@@ -19,6 +19,7 @@ import ctypes
 import functools
 import hashlib
 import os
+import re
 import subprocess
 import tempfile
 import threading
@@ -36,11 +37,14 @@ CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-O2")
 SHARED_FLAGS = ("-shared", "-fPIC")
 STATUS = {0: "ok", 1: "stopped", 2: "bad input", 3: "not started", 4: "bad argument"}
 CONTROLLER_CODES = {"gac": 0, "gac-paper": 0, "gc": 1, "dc": 2}
-#: the output struct's ints, in order (then two long longs, then the doubles)
+#: the output struct's ints, in order (then two long longs, the safe GAC's ints, then the doubles)
 OUTPUT_INTS = ("status", "flags", "phase", "switched", "have_pose", "have_nearest", "have_energy", "iterations")
+#: the safe GAC's ints after the long longs: its delay level, the delay estimator's lag and plausible delays (bits)
+OUTPUT_LEVEL_INTS = ("level", "delay_lag", "delay_plausible", "stale")
 #: the output's scalar doubles (the others are arrays)
 OUTPUT_SCALARS = frozenset(
-    "t psi position_error angle_error torque_demand stored_energy rho K_max S_max observer_energy passivity_damping".split()
+    "t psi position_error angle_error torque_demand stored_energy rho K_max S_max observer_energy observer_band "
+    "noise_var law_damping_scale".split()
 )
 
 _lock = threading.Lock()
@@ -95,6 +99,8 @@ class ExportedLibrary:
         self.name = sources.name
         nq, mm = sources.nq, sources.max_m
         self.nq, self.max_m = nq, mm
+        found = re.search(rf"#define {self.name.upper()}_MAX_MARGIN (\d+)", sources.files[f"{self.name}.h"])
+        self.max_margin = int(found.group(1)) if found else 0  #: the largest params.delay_margin
         self.with_kinematics = sources.with_kinematics
         self.dll = ctypes.PyDLL(str(self.path))  # the GIL stays held for the microsecond call
         d, i, ll = ctypes.c_double, ctypes.c_int, ctypes.c_longlong
@@ -111,6 +117,7 @@ class ExportedLibrary:
                 ("controller", i),
                 ("safety", i),
                 ("delay_cycles", i),
+                ("delay_margin", i),
                 ("dt", d),
                 ("max_iterations", i),
                 ("dc", self.DCParams),
@@ -137,6 +144,7 @@ class ExportedLibrary:
                 *((f, i) for f in OUTPUT_INTS),
                 ("rejected", ll),
                 ("errors", ll),
+                *((f, i) for f in OUTPUT_LEVEL_INTS),
                 *((f, d if f in OUTPUT_SCALARS else d * n) for f, n in self.output_doubles()),
             ],
         )
@@ -165,7 +173,7 @@ class ExportedLibrary:
         return [("t", 1), ("tau", nq), ("tau_total", nq), ("u", 6), ("p", 3), ("Q", 4), ("twist", 6), ("sigma", mm),
                 ("psi", 1), ("position_error", 1), ("angle_error", 1), ("torque_demand", 1), ("stored_energy", 1),
                 ("pd", 3), ("Qd", 4), ("e", 6), ("rho", 1), ("K_max", 1), ("S_max", 1), ("observer_energy", 1),
-                ("passivity_damping", 1), ("anchor", 7)]  # fmt: skip
+                ("observer_band", 1), ("noise_var", 1), ("law_damping_scale", 1), ("anchor", 7)]  # fmt: skip
 
     def _fn(self, what: str, restype: Any, argtypes: list[Any]) -> Any:
         fn = getattr(self.dll, f"{self.name}_{what}")
@@ -180,9 +188,18 @@ class ExportedLibrary:
         return p
 
     def params(
-        self, controller: str = "gac", *, safety: bool | None = None, delay_cycles: int = 1, dt: float = 1e-3
+        self,
+        controller: str = "gac",
+        *,
+        safety: bool | None = None,
+        delay_cycles: int = 1,
+        dt: float = 1e-3,
+        delay_margin: int | None = None,
     ) -> ctypes.Structure:
-        """Parameters for a controller name (``gac``, ``gac-paper``, ``gc``, ``dc``) as :func:`make_controller` takes them."""
+        """Parameters for a controller name (``gac``, ``gac-paper``, ``gc``, ``dc``) as :func:`make_controller` takes them.
+
+        ``delay_margin``: the safe GAC's (``GACController``'s; None: the library's default, gac.py ``DELAY_MARGIN``).
+        """
         if controller not in CONTROLLER_CODES:
             from gac_cli.errors import UnknownNameError
 
@@ -191,6 +208,8 @@ class ExportedLibrary:
         p.controller = CONTROLLER_CODES[controller]
         p.safety = 0 if controller == "gac-paper" else (-1 if safety is None else int(bool(safety)))
         p.delay_cycles = int(delay_cycles)
+        if delay_margin is not None:
+            p.delay_margin = int(delay_margin)
         p.dt = float(dt)
         return p
 

@@ -27,6 +27,7 @@ the library's name. Nothing here compiles or runs C (:mod:`.binding` does).
 
 from __future__ import annotations
 
+import inspect
 import keyword
 import math
 import re
@@ -37,8 +38,10 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from gac_cli.controllers import gac as gac_law
+from gac_cli.controllers import safety
 from gac_cli.controllers.dissipative import DCParameters
-from gac_cli.controllers.safety import render_bound
+from gac_cli.controllers.safety import EXTRA_GRID, FRICTION_GRID, SHIPPED_MARGINS, LoopSpec, render_table
 from gac_cli.errors import GacError
 from gac_cli.nearest import newton as nw
 from gac_cli.nearest.closed import closed_form_available
@@ -64,6 +67,9 @@ def _gac_version() -> str:
 GAC_VERSION = _gac_version()
 #: the largest actuation delay with a render bound (at 5 cycles no damping reaches the decay the bound asks for)
 MAX_DELAY = 4
+#: the largest extra delay (``GACController.delay_margin``) the safe GAC's levels are exported for: those of the
+#: render tables gac ships (safety.SHIPPED_MARGINS; more would be computed at every fresh export, seconds each)
+MAX_MARGIN = max(SHIPPED_MARGINS)
 #: files of an exported directory, {name} standing for the library's name
 FILES = ("{name}.h", "{name}.c", "example.c", "CMakeLists.txt", "Makefile", "README.md")
 _C_KEYWORDS = frozenset(
@@ -416,6 +422,12 @@ def generate(
         f"#define GACX_MAX_M {max_m} /* the largest number of task parameters sigma of a phase */",
         f"#define GACX_WITH_KINEMATICS {int(with_kinematics)} /* 1: gacx_step_q and gacx_kinematics exist */",
         f"#define GACX_MAX_DELAY {MAX_DELAY} /* the largest params.delay_cycles */",
+        f"#define GACX_MAX_MARGIN {MAX_MARGIN} /* the largest params.delay_margin */",
+        f"#define GACX_N_GRID {len(FRICTION_GRID)} /* private: friction rates of the render tables */",
+        f"#define GACX_N_EXTRA {len(EXTRA_GRID)} /* private: the law's own damping rates of the render tables */",
+        f"#define GACX_MAX_STALE {safety.MAX_STALE} /* private: stale samples the port observer bridges */",
+        "#define GACX_TORQUE_HISTORY (GACX_MAX_DELAY + GACX_MAX_MARGIN + 1 + GACX_MAX_STALE) /* private */",
+        "#define GACX_CHANGE_HISTORY (GACX_MAX_DELAY + GACX_MAX_MARGIN + 2) /* private */",
         f"#define GACX_MAX_ITERATIONS {max_it} /* the largest Newton iteration count of a phase */",
         f"#define GACX_MAX_EVALUATIONS {bound} /* evaluations of the task function per gacx_step, at most */",
         f"#define GACX_Z_SIZE {max_m + 14} /* private: the task function's input [sigma; x; anchor] */",
@@ -453,7 +465,14 @@ def _tables(
     dc_fields = (
         "sigma0_t sigma0_r sigma1_t sigma1_r sigma2_t sigma2_r fc tau_c theta d_tr_t d_tr_r d_min_t d_min_r".split()
     )
-    kappa, beta = zip(*(render_bound(d) for d in range(MAX_DELAY + 1)))
+    tables = [[render_table(LoopSpec(d, m)) for m in range(MAX_MARGIN + 1)] for d in range(MAX_DELAY + 1)]
+
+    def levels(what: str) -> str:  # [d][m][friction][extra]
+        def table(t: Any) -> str:
+            return "{" + ", ".join(c_array(r) for r in getattr(t, what)) + "}"
+
+        return "{" + ",\n  ".join("{" + ", ".join(table(t) for t in row) + "}" for row in tables) + "}"
+
     entries = ",\n".join(
         _phase_entry(ph, i, s, nq, max_m, fn) for i, (ph, s, fn) in enumerate(zip(task.phases, solvers, phase_funs))
     )
@@ -461,12 +480,48 @@ def _tables(
         "/* ---- the task's constants ---- */\n"
         f"static const double {PREFIX}_tau_limit[GACX_NQ] = {c_array(robot.tau_limit)}; /* Nm (the model file) */\n"
         f"static const double {PREFIX}_qdot_limit[GACX_NQ] = {c_array(robot.qdot_limit)}; /* rad/s */\n"
-        "/* safety.render_bound(d): the largest K T^2 / m the sampled loop renders, and its damping B T / m */\n"
-        f"static const double {PREFIX}_render_kappa[GACX_MAX_DELAY + 1] = {c_array(kappa)};\n"
-        f"static const double {PREFIX}_render_beta[GACX_MAX_DELAY + 1] = {c_array(beta)};\n"
+        f"static const double {PREFIX}_joint_damping[GACX_NQ] = {c_array(robot.joint_damping)}; "
+        "/* viscous joint friction, Nms/rad (RobotModel.joint_damping) */\n"
+        "/* the safe GAC's render bounds (safety.render_table(LoopSpec(d, m)), GACController.levels): for the told\n"
+        "   delay d and the extra delay m, the largest K T^2 / m and its damping B T / m on the grid of the arm's\n"
+        "   friction rate x the law's own damping rate (FRICTION_GRID x EXTRA_GRID, per period) */\n"
+        f"static const double {PREFIX}_friction_grid[GACX_N_GRID] = {c_array(FRICTION_GRID)};\n"
+        f"static const double {PREFIX}_extra_grid[GACX_N_EXTRA] = {c_array(EXTRA_GRID)};\n"
+        f"static const double {PREFIX}_level_kappa[GACX_MAX_DELAY + 1][GACX_MAX_MARGIN + 1][GACX_N_GRID][GACX_N_EXTRA] =\n"
+        f"  {levels('kappa')};\n"
+        f"static const double {PREFIX}_level_beta[GACX_MAX_DELAY + 1][GACX_MAX_MARGIN + 1][GACX_N_GRID][GACX_N_EXTRA] =\n"
+        f"  {levels('beta')};\n"
+        f"{_law_constants()}"
         f"static const gacx_dc_params {PREFIX}_dc_defaults = {c_array([getattr(dc, f) for f in dc_fields])};\n"
         f"static const gacx_phase_info {PREFIX}_phases[GACX_N_PHASES] = {{\n{entries}\n}};\n"
     )
+
+
+def _law_constants() -> str:
+    """The safe GAC's constants as C macros, from the Python that defines them (gac.py, safety.py)."""
+    observer = inspect.signature(safety.PortObserver.__init__).parameters
+    estimator = inspect.signature(safety.DelayEstimator.__init__).parameters
+    values = [
+        ("DELAY_MARGIN", gac_law.DELAY_MARGIN, "gac.py DELAY_MARGIN: params.delay_margin's default"),
+        ("QUIET_S", gac_law.QUIET_S, "gac.py QUIET_S"),
+        ("QUIET_MAX_S", gac_law.QUIET_MAX_S, "gac.py QUIET_MAX_S"),
+        ("RING_DOWN_S", gac_law.RING_DOWN_S, "gac.py RING_DOWN_S"),
+        ("ESCALATE_J", gac_law.ESCALATE_J, "gac.py ESCALATE_J"),
+        ("OBSERVED_FRICTION", gac_law.OBSERVED_FRICTION, "gac.py OBSERVED_FRICTION"),
+        ("OBS_RESERVE", observer["reserve_J"].default, "PortObserver reserve_J"),
+        ("OBS_DEADBAND", observer["deadband_J"].default, "PortObserver deadband_J"),
+        ("DE_TIME_CONSTANT", estimator["time_constant"].default, "DelayEstimator time_constant, s"),
+        ("DE_Z", estimator["z"].default, "DelayEstimator z"),
+        ("DE_MIN_SAMPLES", safety.DelayEstimator.MIN_SAMPLES, "DelayEstimator.MIN_SAMPLES"),
+        ("DE_DECIDE_EVERY", safety.DECIDE_EVERY, "safety.py DECIDE_EVERY"),
+        ("DE_RULE_OUT_Z", safety.RULE_OUT_Z, "safety.py RULE_OUT_Z"),
+        ("DE_MAX_CONDITION", safety.MAX_CONDITION, "safety.py MAX_CONDITION"),
+    ]
+    lines = []
+    for name, value, what in values:
+        text = str(int(value)) if isinstance(value, int) and not isinstance(value, bool) else c_double(value)
+        lines.append(f"#define {PREFIX.upper()}_{name} {text} /* {what} */\n")
+    return "".join(lines)
 
 
 def _read_template(name: str) -> str:

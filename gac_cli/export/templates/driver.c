@@ -8,7 +8,8 @@
  * phase, and the task's constants.
  * Part 2 (hand-written, gac_cli/export/templates/driver.c): one control cycle, the C twin of
  * gac_cli/controllers/base.py (command: measurement guard, safe stop, torque limits), gac.py (the
- * paper's law (17) and the safe law), safety.py (barrier shape, passivity observer, torque scaling),
+ * paper's law (17) and the safe law with its delay levels), safety.py (render tables, barrier shape, port
+ * passivity observer, delay estimator, torque scaling),
  * dc.py and dissipative.py (DC), gc.py, and of the nearest-pose tracker (nearest/tracker.py,
  * closed.py). Each function names the Python it mirrors; the order of floating-point operations is
  * kept where it can be, so results agree with the Python controller to round-off (tests/test_export.py).
@@ -60,12 +61,8 @@ typedef struct {
 #define GACX_SAFE_STOP_DAMPING 0.1  /* controllers/base.py SAFE_STOP_DAMPING */
 #define GACX_REFRESH_CYCLES 10      /* controllers/gac.py REFRESH_CYCLES */
 #define GACX_REFRESH_MOTION 0.005   /* controllers/gac.py REFRESH_MOTION_RAD */
-#define GACX_LEAK_GATE 1e-4         /* controllers/gac.py LEAK_GATE_J */
 #define GACX_PSI_CONTINUE_MAX 0.98  /* controllers/safety.py PSI_CONTINUE_MAX */
 #define GACX_SLOPE_MARGIN 0.95      /* controllers/safety.py slope_limit margin */
-#define GACX_OBS_RESERVE 0.05       /* PassivityObserver reserve_J */
-#define GACX_OBS_CMAX 0.3           /* PassivityObserver c_max */
-#define GACX_OBS_DEADBAND 1e-3      /* PassivityObserver deadband_J */
 #define GACX_GUARD_BAD_RUN 5        /* MeasurementGuard bad_run */
 #define GACX_GUARD_GOOD_RUN 20      /* MeasurementGuard good_run */
 #define GACX_QUAT_TOL 1e-6          /* | |Q|^2 - 1 | above this: not a unit quaternion */
@@ -167,54 +164,57 @@ static void gacx_lu_solve(const double* a, int n, int ld, const int* piv, double
   }
 }
 
-/* Lower Cholesky factor L of the symmetric positive definite 6 x 6 matrix a (its lower triangle); 0 if not PD. */
-static int gacx_cholesky6(const double a[6][6], double L[6][6]) {
+/* Cyclic Jacobi on the symmetric n x n (n <= 6) matrix a (its lower triangle): the eigenvalues on the diagonal
+   of a, the eigenvectors in the columns of V (when V is not NULL); at most 50 sweeps. */
+static void gacx_jacobi(double a[6][6], int n, double V[6][6]) {
+  double off, diag, theta, t, c, s, x, y;
+  int i, j, p, q, k, sweep;
+  for (i = 0; i < n; ++i)
+    for (j = 0; j < i; ++j) a[j][i] = a[i][j];
+  if (V) {
+    for (i = 0; i < n; ++i)
+      for (j = 0; j < n; ++j) V[i][j] = i == j ? 1.0 : 0.0;
+  }
+  for (sweep = 0; sweep < 50; ++sweep) {
+    off = 0.0;
+    diag = 0.0;
+    for (i = 0; i < n; ++i) {
+      diag += a[i][i] * a[i][i];
+      for (j = i + 1; j < n; ++j) off += a[i][j] * a[i][j];
+    }
+    if (!(off > 1e-32 * diag)) break;
+    for (p = 0; p < n; ++p)
+      for (q = p + 1; q < n; ++q) {
+        if (a[p][q] == 0.0) continue;
+        theta = (a[q][q] - a[p][p]) / (2.0 * a[p][q]);
+        t = (theta >= 0.0 ? 1.0 : -1.0) / (fabs(theta) + sqrt(theta * theta + 1.0));
+        if (!isfinite(t)) t = 0.0;
+        c = 1.0 / sqrt(t * t + 1.0);
+        s = t * c;
+        for (k = 0; k < n; ++k) { x = a[k][p]; y = a[k][q]; a[k][p] = c * x - s * y; a[k][q] = s * x + c * y; }
+        for (k = 0; k < n; ++k) { x = a[p][k]; y = a[q][k]; a[p][k] = c * x - s * y; a[q][k] = s * x + c * y; }
+        if (V)
+          for (k = 0; k < n; ++k) { x = V[k][p]; y = V[k][q]; V[k][p] = c * x - s * y; V[k][q] = s * x + c * y; }
+      }
+  }
+}
+
+/* Lower Cholesky factor L of the symmetric positive definite n x n (n <= 6) matrix a (its lower triangle). */
+static int gacx_cholesky(const double a[6][6], int n, double L[6][6]) {
   int i, j, k;
   memset(L, 0, sizeof(double) * 36);
-  for (j = 0; j < 6; ++j) {
+  for (j = 0; j < n; ++j) {
     double d = a[j][j];
     for (k = 0; k < j; ++k) d -= L[j][k] * L[j][k];
     if (!(d > 0.0)) return 0;
     L[j][j] = sqrt(d);
-    for (i = j + 1; i < 6; ++i) {
+    for (i = j + 1; i < n; ++i) {
       double s = a[i][j];
       for (k = 0; k < j; ++k) s -= L[i][k] * L[j][k];
       L[i][j] = s / L[j][j];
     }
   }
   return 1;
-}
-
-/* Largest eigenvalue of the symmetric 6 x 6 matrix a (its lower triangle), cyclic Jacobi (at most 50 sweeps). */
-static double gacx_max_eig6(const double a[6][6]) {
-  double A[6][6], off, diag, theta, t, c, s, x, y, best;
-  int i, j, p, q, k, sweep;
-  for (i = 0; i < 6; ++i)
-    for (j = 0; j <= i; ++j) A[i][j] = A[j][i] = a[i][j];
-  for (sweep = 0; sweep < 50; ++sweep) {
-    off = 0.0;
-    diag = 0.0;
-    for (i = 0; i < 6; ++i) {
-      diag += A[i][i] * A[i][i];
-      for (j = i + 1; j < 6; ++j) off += A[i][j] * A[i][j];
-    }
-    if (!(off > 1e-32 * diag)) break;
-    for (p = 0; p < 6; ++p)
-      for (q = p + 1; q < 6; ++q) {
-        if (A[p][q] == 0.0) continue;
-        theta = (A[q][q] - A[p][p]) / (2.0 * A[p][q]);
-        t = (theta >= 0.0 ? 1.0 : -1.0) / (fabs(theta) + sqrt(theta * theta + 1.0));
-        if (!isfinite(t)) t = 0.0;
-        c = 1.0 / sqrt(t * t + 1.0);
-        s = t * c;
-        for (k = 0; k < 6; ++k) { x = A[k][p]; y = A[k][q]; A[k][p] = c * x - s * y; A[k][q] = s * x + c * y; }
-        for (k = 0; k < 6; ++k) { x = A[p][k]; y = A[q][k]; A[p][k] = c * x - s * y; A[q][k] = s * x + c * y; }
-      }
-  }
-  best = A[0][0];
-  for (i = 1; i < 6; ++i)
-    if (A[i][i] > best) best = A[i][i];
-  return best;
 }
 
 /* ---- quaternions (gac_cli/quaternion.py) ---- */
@@ -561,6 +561,17 @@ static void gacx_shape_evaluate(gacx_shape* sh, double rho, double* V, double* S
   gacx_slope_capped(sh, rho, *flags, V, S, flags);
 }
 
+/* BarrierShape.softest: each bound the smaller of the two (a new shape: its knee is not known yet) */
+static gacx_shape gacx_shape_softest(const gacx_shape* a, const gacx_shape* b) {
+  gacx_shape s;
+  memset(&s, 0, sizeof s);
+  s.k = a->k;
+  s.K_max = gacx_min(a->K_max, b->K_max);
+  s.S_max = gacx_min(a->S_max, b->S_max);
+  s.P_max = gacx_min(a->P_max, b->P_max);
+  return s;
+}
+
 static double gacx_shape_stiffness(gacx_shape* sh, double rho) { /* BarrierShape.stiffness */
   double V, S, K;
   if (rho < 1.0) {
@@ -641,12 +652,14 @@ static int gacx_free_tangents(const gacx_ctx* c, const gacx_phase_info* ph, doub
   return 1;
 }
 
-/* operational_space: A = J M^-1 J^T and beta = the largest eigenvalue of L^T H* L (A = L L^T); 0 on failure. */
+/* operational_space(..., vector=True): A = J M^-1 J^T, beta = the largest eigenvalue of L^T H* L (A = L L^T),
+   w = L^-T y for its eigenvector y (the lightest constrained force direction, up to scale and sign) and H*
+   (free_hessian); 0 on failure (where numpy raises). */
 static int gacx_operational_space(const gacx_ctx* c, const gacx_phase_info* ph, const gacx_kin* kin, double A[6][6],
-                                  double* beta) {
-  double LU[GACX_NQ * GACX_NQ], X[6][GACX_NQ], H[6][6], L[6][6], B[6][6], T[6][GACX_MAX_M];
+                                  double* beta, double w[6], double H[6][6]) {
+  double LU[GACX_NQ * GACX_NQ], X[6][GACX_NQ], L[6][6], B[6][6], V[6][6], T[6][GACX_MAX_M];
   double MT[6][GACX_MAX_M], G[GACX_MAX_M * GACX_MAX_M], Y[GACX_MAX_M];
-  int piv[GACX_NQ], pivg[GACX_MAX_M], i, j, k, n;
+  int piv[GACX_NQ], pivg[GACX_MAX_M], i, j, k, n, top;
   for (i = 0; i < GACX_NQ; ++i)
     for (j = 0; j < GACX_NQ; ++j) LU[i * GACX_NQ + j] = kin->M[i][j];
   if (!gacx_lu(LU, GACX_NQ, GACX_NQ, piv)) return 0;
@@ -660,8 +673,9 @@ static int gacx_operational_space(const gacx_ctx* c, const gacx_phase_info* ph, 
       for (k = 0; k < GACX_NQ; ++k) s += kin->J[i][k] * X[j][k];
       A[i][j] = s;
     }
+  if (!gacx_cholesky((const double(*)[6])A, 6, L)) return 0;
   /* H* = Mh - Mh T (T^T Mh T)^-1 T^T Mh (free_hessian) */
-  memset(H, 0, sizeof H);
+  memset(H, 0, sizeof(double) * 36);
   for (i = 0; i < 6; ++i) H[i][i] = ph->m_hat[i];
   gacx_free_tangents(c, ph, T, &n);
   if (n > 0) {
@@ -684,7 +698,6 @@ static int gacx_operational_space(const gacx_ctx* c, const gacx_phase_info* ph, 
       }
     }
   }
-  if (!gacx_cholesky6((const double(*)[6])A, L)) return 0;
   for (i = 0; i < 6; ++i) /* B = L^T H L */
     for (j = 0; j < 6; ++j) {
       double s = 0.0;
@@ -696,29 +709,304 @@ static int gacx_operational_space(const gacx_ctx* c, const gacx_phase_info* ph, 
       }
       B[i][j] = s;
     }
-  *beta = gacx_max_eig6((const double(*)[6])B);
-  return isfinite(*beta);
-}
-
-/* ---- the passivity observer (safety.py PassivityObserver) ---- */
-static double gacx_observer_update(gacx_ctx* c, double storage, const double* wrench, const double* v) {
-  int i;
-  if (c->obs_have_prev) {
-    double s = 0.0, port;
-    for (i = 0; i < 6; ++i) s += (c->obs_wrench[i] + wrench[i]) * (c->obs_v[i] + v[i]);
-    port = 0.25 * c->prm.dt * s;
-    if (isfinite(port) && isfinite(storage))
-      c->obs_energy = gacx_min(GACX_OBS_RESERVE, c->obs_energy + port - (storage - c->obs_storage));
+  gacx_jacobi(B, 6, V);
+  top = 0;
+  for (i = 1; i < 6; ++i)
+    if (B[i][i] > B[top][top]) top = i;
+  *beta = B[top][top] > 0.0 ? B[top][top] : 0.0; /* H* is positive semidefinite: a negative value is round-off */
+  for (i = 5; i >= 0; --i) { /* w = L^-T y: the mode's force direction (its sign does not matter) */
+    double s = V[i][top];
+    for (j = i + 1; j < 6; ++j) s -= L[j][i] * w[j];
+    w[i] = s / L[i][i];
   }
-  c->obs_have_prev = 1;
-  c->obs_storage = storage;
-  for (i = 0; i < 6; ++i) { c->obs_wrench[i] = wrench[i]; c->obs_v[i] = v[i]; }
-  return c->obs_energy < -GACX_OBS_DEADBAND ? -c->obs_energy : 0.0;
+  return isfinite(*beta) && gacx_finite(w, 6);
 }
 
-static double gacx_observer_damping(double deficit, double kinetic) {
-  if (deficit <= 0.0 || kinetic <= 0.0) return 0.0;
-  return gacx_min(GACX_OBS_CMAX, deficit / (2.0 * kinetic));
+/* ---- the render bounds of the delay levels (safety.py RenderTable) ---- */
+/* RenderTable._bracket: x lies a share *w of the way from grid[i] to grid[i + 1] (clamped); returns i */
+static int gacx_bracket(const double* grid, int n, double x, double* w) {
+  int i = 0;
+  if (!(x > grid[0])) {
+    *w = 0.0;
+    return 0;
+  }
+  if (x >= grid[n - 1]) {
+    *w = 1.0;
+    return n - 2;
+  }
+  while (i + 2 < n && grid[i + 1] <= x) ++i; /* bisect_right(grid, x) - 1 */
+  *w = (x - grid[i]) / (grid[i + 1] - grid[i]);
+  return i;
+}
+
+static double gacx_lerp(const double t[GACX_N_GRID][GACX_N_EXTRA], int i, double u, int j, double w) {
+  const double low = t[i][j] + w * (t[i][j + 1] - t[i][j]);
+  const double high = t[i + 1][j] + w * (t[i + 1][j + 1] - t[i + 1][j]);
+  return low + u * (high - low);
+}
+
+/* RenderTable.__call__: (kappa, beta) of a level at the friction rate `damping` and the law's own damping
+   rate `extra` (per period), bilinear on the grids */
+static void gacx_render(const gacx_ctx* c, int level, double damping, double extra, double* kappa, double* beta) {
+  double u, w;
+  const int i = gacx_bracket(gacx_friction_grid, GACX_N_GRID, damping, &u);
+  const int j = gacx_bracket(gacx_extra_grid, GACX_N_EXTRA, extra, &w);
+  *kappa = gacx_lerp(gacx_level_kappa[c->prm.delay_cycles][level], i, u, j, w);
+  *beta = gacx_lerp(gacx_level_beta[c->prm.delay_cycles][level], i, u, j, w);
+}
+
+/* ---- the port observer (safety.py PortObserver) ---- */
+/* the k-th newest command (0: this cycle's) */
+static const double* gacx_obs_torque(const gacx_ctx* c, int k) {
+  return c->obs_torques[(c->obs_head + c->obs_len - 1 - k) % c->obs_cap];
+}
+
+static void gacx_obs_reset(gacx_ctx* c) { /* PortObserver.reset */
+  c->obs_cap = c->prm.delay_cycles + c->prm.delay_margin + 1 + GACX_MAX_STALE;
+  memset(c->obs_energies, 0, sizeof c->obs_energies);
+  c->obs_head = c->obs_len = 0;
+  c->obs_have_prev = 0;
+  c->obs_span = 1;
+  c->obs_band = GACX_OBS_DEADBAND;
+}
+
+static double gacx_obs_energy(const gacx_ctx* c) { /* PortObserver.energy: the worst account */
+  double e = c->obs_energies[0];
+  int j;
+  for (j = 1; j <= c->prm.delay_margin; ++j) e = gacx_min(e, c->obs_energies[j]);
+  return e;
+}
+
+static void gacx_obs_command(gacx_ctx* c, const double* tau) { /* PortObserver.command (a deque of obs_cap) */
+  if (c->obs_len < c->obs_cap) {
+    memcpy(c->obs_torques[(c->obs_head + c->obs_len) % c->obs_cap], tau, sizeof(double) * GACX_NQ);
+    c->obs_len += 1;
+  } else {
+    memcpy(c->obs_torques[c->obs_head], tau, sizeof(double) * GACX_NQ);
+    c->obs_head = (c->obs_head + 1) % c->obs_cap;
+  }
+}
+
+static void gacx_obs_break_chain(gacx_ctx* c) { /* PortObserver.break_chain */
+  c->obs_have_prev = 0;
+  c->obs_span = 1;
+}
+
+static void gacx_obs_skip(gacx_ctx* c) { /* PortObserver.skip: a stale sample */
+  if (c->obs_have_prev) {
+    c->obs_span += 1;
+    if (c->obs_span > GACX_MAX_STALE) gacx_obs_break_chain(c);
+  }
+}
+
+static void gacx_obs_rebase(gacx_ctx* c) { memset(c->obs_energies, 0, sizeof c->obs_energies); }
+
+/* PortObserver.update: the energy deficit, J (0 within the dead band); the accounts of the extra delays in the
+   bit mask `lags` decide (the worst of them) */
+static double gacx_obs_update(gacx_ctx* c, const double* qd, const double* g, double storage, int lags,
+                              double storage_slope, double noise_var) {
+  const int d = c->prm.delay_cycles, span = c->obs_span;
+  double band = GACX_OBS_DEADBAND, worst;
+  int i, j, l;
+  if (c->obs_have_prev && c->obs_len >= d + c->prm.delay_margin + span) {
+    const double h = 0.5 * c->prm.dt;
+    double step[GACX_NQ], base, f;
+    for (i = 0; i < GACX_NQ; ++i) step[i] = h * (c->obs_prev_qdot[i] + qd[i]);
+    base = span * (-0.5 * (gacx_dot(c->obs_prev_g, step, GACX_NQ) + gacx_dot(g, step, GACX_NQ))) + (storage - c->obs_prev_V);
+    f = 0.0;
+    for (i = 0; i < GACX_NQ; ++i) f += (GACX_OBSERVED_FRICTION * gacx_joint_damping[i]) * qd[i] * step[i];
+    base -= span * f;
+    for (j = 0; j <= c->prm.delay_margin; ++j) {
+      /* the command of delay d + j acted over the last period (and the ones before it over the span) */
+      double work = 0.0;
+      for (l = 0; l < span; ++l) work += gacx_dot(gacx_obs_torque(c, d + j + l), step, GACX_NQ);
+      work += base;
+      if (isfinite(work)) c->obs_energies[j] = gacx_min(GACX_OBS_RESERVE, c->obs_energies[j] - work);
+    }
+    band += 4.0 * sqrt(noise_var) * storage_slope;
+  }
+  memcpy(c->obs_prev_qdot, qd, sizeof c->obs_prev_qdot);
+  memcpy(c->obs_prev_g, g, sizeof c->obs_prev_g);
+  c->obs_prev_V = storage;
+  c->obs_have_prev = 1;
+  c->obs_span = 1;
+  c->obs_band = band;
+  worst = HUGE_VAL;
+  for (j = 0; j <= c->prm.delay_margin; ++j)
+    if (lags & (1 << j)) worst = gacx_min(worst, c->obs_energies[j]);
+  return worst < -band ? -worst : 0.0;
+}
+
+/* PortObserver.affords: every account holds `grow` J more storage than the motion paid for (1 with no account) */
+static int gacx_obs_affords(const gacx_ctx* c, double grow) {
+  return !c->obs_have_prev || grow <= 0.0 || gacx_obs_energy(c) - grow >= 0.0;
+}
+
+/* PortObserver.pay: take a stiffer barrier's growth of storage from every account, if each holds it */
+/* PortObserver.deficient: the accounts among `lags` (bits) in deficit beyond the last update's dead band */
+static int gacx_obs_deficient(const gacx_ctx* c, int lags) {
+  int j, out = 0;
+  for (j = 0; j <= c->prm.delay_margin; ++j)
+    if ((lags & (1 << j)) && c->obs_energies[j] < -c->obs_band) out |= 1 << j;
+  return out;
+}
+
+static int gacx_obs_pay(gacx_ctx* c, double storage) {
+  double grow;
+  int j;
+  if (!c->obs_have_prev) return 1;
+  grow = storage - c->obs_prev_V;
+  if (grow > 0.0) {
+    if (gacx_obs_energy(c) - grow < 0.0) return 0;
+    for (j = 0; j <= c->prm.delay_margin; ++j) c->obs_energies[j] = c->obs_energies[j] - grow;
+  }
+  c->obs_prev_V = storage;
+  return 1;
+}
+
+/* ---- the delay estimator (safety.py DelayEstimator) ---- */
+static void gacx_de_reset(gacx_ctx* c) { /* DelayEstimator.reset */
+  c->de_lag = 0;
+  c->de_plausible = (1 << (c->prm.delay_margin + 1)) - 1; /* every delay of the margin, until the response rules one out */
+  memset(c->de_G, 0, sizeof c->de_G);
+  memset(c->de_C, 0, sizeof c->de_C);
+  memset(c->de_block, 0, sizeof c->de_block);
+  c->de_Y = c->de_count = 0.0;
+  c->de_q_head = c->de_q_len = 0;
+  c->de_x_cap = c->prm.delay_cycles + c->prm.delay_margin + 2;
+  c->de_x_head = c->de_x_len = 0;
+  c->de_noise_var = 0.0;
+  c->de_forget = exp(-c->prm.dt / GACX_DE_TIME_CONSTANT);
+}
+
+static void gacx_de_break_chain(gacx_ctx* c) { /* DelayEstimator.break_chain */
+  c->de_q_head = c->de_q_len = 0;
+  c->de_x_head = c->de_x_len = 0;
+}
+
+static void gacx_de_command_change(gacx_ctx* c, const double* x) { /* DelayEstimator.command_change */
+  if (c->de_x_len < c->de_x_cap) {
+    memcpy(c->de_x[(c->de_x_head + c->de_x_len) % c->de_x_cap], x, sizeof(double) * GACX_NQ);
+    c->de_x_len += 1;
+  } else {
+    memcpy(c->de_x[c->de_x_head], x, sizeof(double) * GACX_NQ);
+    c->de_x_head = (c->de_x_head + 1) % c->de_x_cap;
+  }
+}
+
+static int gacx_de_blocksize(int n) { return n * (n + 1) / 2 + n + 2; }
+
+static void gacx_de_fold(gacx_ctx* c) { /* DelayEstimator._fold */
+  const int m = c->prm.delay_margin + 1, size = gacx_de_blocksize(m);
+  double* block = c->de_block;
+  const double decay = pow(c->de_forget, block[size - 1]);
+  int i, j, k = 0;
+  for (i = 0; i < m; ++i)
+    for (j = 0; j <= i; ++j) {
+      c->de_G[i][j] = decay * c->de_G[i][j] + block[k];
+      if (j < i) c->de_G[j][i] = decay * c->de_G[j][i] + block[k];
+      ++k;
+    }
+  for (i = 0; i < m; ++i) c->de_C[i] = decay * c->de_C[i] + block[k + i];
+  c->de_Y = decay * c->de_Y + block[size - 2];
+  c->de_count = decay * c->de_count + block[size - 1];
+  memset(c->de_block, 0, sizeof c->de_block);
+}
+
+static int gacx_de_decide(gacx_ctx* c) { /* DelayEstimator._decide: the lag the fit shows (and plausible) */
+  const int n = c->prm.delay_margin + 1;
+  double E[6][6], L[6][6], inv[6][6], t[6], b[6], se[6], scale = 0.0, lo, hi, worst = 0.0, dof, s2, bc;
+  int i, j, k, significant = 0, last = -1, plausible = 0;
+  for (i = 0; i < n; ++i) scale += c->de_G[i][i];
+  if (!(scale > 0.0) || c->de_count < GACX_DE_MIN_SAMPLES) return c->de_lag;
+  for (i = 0; i < n; ++i)
+    for (j = 0; j < n; ++j) E[i][j] = c->de_G[i][j];
+  gacx_jacobi(E, n, 0);
+  lo = hi = E[0][0];
+  for (i = 1; i < n; ++i) {
+    if (E[i][i] < lo) lo = E[i][i];
+    if (E[i][i] > hi) hi = E[i][i];
+  }
+  if (!(lo > hi / GACX_DE_MAX_CONDITION)) return c->de_lag; /* the command changes do not tell the lags apart */
+  for (i = 0; i < n; ++i)
+    for (j = 0; j < n; ++j) E[i][j] = c->de_G[i][j];
+  if (!gacx_cholesky((const double(*)[6])E, n, L)) return c->de_lag; /* not reached: G is positive definite */
+  memset(inv, 0, sizeof inv);
+  for (j = 0; j < n; ++j) /* L^-1, column j: L x = e_j */
+    for (i = j; i < n; ++i) {
+      double s = i == j ? 1.0 : 0.0;
+      for (k = j; k < i; ++k) s -= L[i][k] * inv[k][j];
+      inv[i][j] = s / L[i][i];
+    }
+  for (i = 0; i < n; ++i) { /* b = L^-T (L^-1 C) = G^-1 C */
+    double s = 0.0;
+    for (k = 0; k < n; ++k) s += inv[i][k] * c->de_C[k];
+    t[i] = s;
+  }
+  for (i = 0; i < n; ++i) {
+    double s = 0.0;
+    for (k = 0; k < n; ++k) s += inv[k][i] * t[k];
+    b[i] = s;
+    if (isnan(b[i])) worst = NAN; /* numpy's max propagates a NaN */
+    else if (fabs(b[i] - 0.5) > worst) worst = fabs(b[i] - 0.5);
+  }
+  if (worst > 1.0) return c->de_lag; /* not the response to a delay */
+  dof = gacx_max(c->de_count - n, 1.0);
+  bc = gacx_dot(b, c->de_C, n);
+  s2 = gacx_max(c->de_Y - bc, 0.0) / dof;
+  for (j = 0; j < n; ++j) { /* diag(G^-1) = the column norms of L^-1 */
+    double s = 0.0, v;
+    for (i = 0; i < n; ++i) s += inv[i][j] * inv[i][j];
+    v = s2 * s;
+    se[j] = sqrt(isnan(v) || v > 1e-300 ? v : 1e-300);
+  }
+  for (j = 0; j < n; ++j)
+    if (b[j] > 0.3 && b[j] > GACX_DE_Z * se[j]) {
+      significant |= 1 << j;
+      last = j;
+    }
+  if (!significant) return c->de_lag; /* no evidence either way: keep what was seen */
+  for (j = 0; j < n; ++j)
+    if (b[j] + GACX_DE_RULE_OUT_Z * se[j] >= 0.5 || (significant & (1 << j))) plausible |= 1 << j;
+  c->de_plausible = plausible;
+  return last;
+}
+
+/* DelayEstimator.update: add this cycle's measured position; returns the lag */
+static int gacx_de_update(gacx_ctx* c, const double* q) {
+  const int d = c->prm.delay_cycles, m = c->prm.delay_margin + 1, size = gacx_de_blocksize(m);
+  const double *q0, *q1, *q2, *q3, *X[GACX_MAX_MARGIN + 1];
+  double y[GACX_NQ], yy, *block = c->de_block;
+  int i, j, k;
+  if (c->de_q_len < 4) { /* the last four positions */
+    memcpy(c->de_q[(c->de_q_head + c->de_q_len) % 4], q, sizeof(double) * GACX_NQ);
+    c->de_q_len += 1;
+  } else {
+    memcpy(c->de_q[c->de_q_head], q, sizeof(double) * GACX_NQ);
+    c->de_q_head = (c->de_q_head + 1) % 4;
+  }
+  if (c->de_q_len < 4) return c->de_lag;
+  q0 = c->de_q[c->de_q_head];
+  q1 = c->de_q[(c->de_q_head + 1) % 4];
+  q2 = c->de_q[(c->de_q_head + 2) % 4];
+  q3 = c->de_q[(c->de_q_head + 3) % 4];
+  for (i = 0; i < GACX_NQ; ++i) y[i] = q3[i] - 3.0 * q2[i] + 3.0 * q1[i] - q0[i]; /* the third difference */
+  yy = gacx_dot(y, y, GACX_NQ);
+  c->de_noise_var += 0.01 * (yy / (20.0 * GACX_NQ) - c->de_noise_var);
+  if (c->de_x_len < d + m) return c->de_lag;
+  for (j = 0; j < m; ++j) /* the change made at k-1-d-j: the (d + j + 1)-th newest */
+    X[j] = c->de_x[(c->de_x_head + c->de_x_len - 1 - d - j) % c->de_x_cap];
+  k = 0;
+  for (i = 0; i < m; ++i)
+    for (j = 0; j <= i; ++j) block[k++] += gacx_dot(X[i], X[j], GACX_NQ);
+  for (i = 0; i < m; ++i) block[k + i] += gacx_dot(X[i], y, GACX_NQ);
+  block[size - 2] += yy;
+  block[size - 1] += 1.0;
+  if (block[size - 1] >= GACX_DE_DECIDE_EVERY) {
+    gacx_de_fold(c);
+    c->de_lag = gacx_de_decide(c);
+  }
+  return c->de_lag;
 }
 
 /* ---- one cycle's bookkeeping ---- */
@@ -854,31 +1142,168 @@ static double gacx_dc_energy(const gacx_ctx* c) {
   return 0.5 * pr->sigma0_t * gacx_dot(c->z_t, c->z_t, 3) + 0.5 * pr->sigma0_r * gacx_dot(c->z_r, c->z_r, 3);
 }
 
-/* GACController._safe: the safe law of one cycle (docs/safety.md); 0 where Python raises (a singular matrix). */
-static int gacx_gac_safe(gacx_ctx* c, const gacx_phase_info* ph, const double* q, const double* qdot, const double* wrench,
-                         gacx_cycle* cy, gacx_output* o) {
-  const gacx_kin* kin = cy->kin;
-  const gacx_solution* sol = &cy->sol;
-  const double dt = c->prm.dt;
-  double psi = sol->psi, rho, grad[6], ga[6], nu, a[GACX_NQ], V, S, rho_rate, B, kinetic, cdamp, task[GACX_NQ];
-  double mq[GACX_NQ], demand = 0.0, motion = 0.0;
-  gacx_shape sh;
-  int i, j, flags, refresh;
-  /* _operational_space: Lambda^-1 and beta/2, recomputed every few cycles or after motion */
+/* GACController._barrier: the safe barrier of one cycle designed for `level` extra cycles of delay, and the two
+   damping times T beta / kappa along and across grad rho (0 for a render bound of 0: no barrier). An inverse
+   inertia nu_all = beta / 2 of 0 (beta is clamped at 0: the free Hessian H* is 0 when the task's tangents span
+   every direction, e.g. inside a region, and round-off of either sign) leaves P_max unbounded, as in Python. */
+static int gacx_barrier(const gacx_ctx* c, int level, const double* grad, double nu, double S_max, gacx_shape* sh,
+                        double* tau_g, double* tau_x) {
+  const double dt = c->prm.dt, kappa_all = c->bound_all[level][0], beta_all = c->bound_all[level][1];
+  double kappa, beta;
+  if (nu > 0.0) { /* the arm's friction and the law's own damping along grad rho, per period */
+    double gb[6], ge[6];
+    int i, j;
+    for (j = 0; j < 6; ++j) {
+      double sb = 0.0, se = 0.0;
+      for (i = 0; i < 6; ++i) {
+        sb += grad[i] * c->B[i][j];
+        se += grad[i] * c->E[i][j];
+      }
+      gb[j] = sb;
+      ge[j] = se;
+    }
+    gacx_render(c, level, dt * gacx_dot(gb, grad, 6) / nu, dt * gacx_dot(ge, grad, 6) / nu, &kappa, &beta);
+  } else { /* on the task: the direction the barrier will act in is not known yet */
+    nu = c->nu_all;
+    kappa = kappa_all;
+    beta = beta_all;
+  }
+  /* a bound of 0: no stiffness is stable in this loop, the barrier holds nothing; nu_all of exactly 0: no across
+     bound */
+  sh->k = c->k;
+  sh->K_max = nu > 0.0 ? kappa / (nu * dt * dt) : HUGE_VAL;
+  sh->S_max = S_max;
+  sh->P_max = c->nu_all > 0.0 ? kappa_all / (2.0 * c->nu_all * dt * dt) : HUGE_VAL;
+  sh->have_knee = 0;
+  sh->rho_c = sh->V_c = sh->S_c = sh->K_c = 0.0;
+  *tau_g = kappa > 0.0 ? dt * beta / kappa : 0.0;
+  *tau_x = kappa_all > 0.0 ? dt * beta_all / kappa_all : 0.0;
+  return 1;
+}
+
+/* GACController._law_damping: E = A D A + (M^-1 J^T)^T Dq (M^-1 J^T), the task's damping D and the joint damping
+   Dq seen from force directions, scaled down (law_damping_scale) where their largest rate per period,
+   T lambda_max(L^-1 E L^-T), exceeds the last of EXTRA_GRID; 0 where numpy raises (A not positive definite). */
+static int gacx_law_damping(gacx_ctx* c, const double A[6][6], const double MJ[GACX_NQ][6]) {
+  double E[6][6], L[6][6], X[6][6], Y[6][6], worst, cap = gacx_extra_grid[GACX_N_EXTRA - 1];
+  int i, j, k, top;
+  for (i = 0; i < 6; ++i)
+    for (j = 0; j < 6; ++j) {
+      double s = 0.0;
+      for (k = 0; k < 6; ++k) s += A[i][k] * (c->D[k] * A[k][j]);
+      E[i][j] = s;
+    }
+  if (c->joint_damping)
+    for (i = 0; i < 6; ++i)
+      for (j = 0; j < 6; ++j) {
+        double s = 0.0;
+        for (k = 0; k < GACX_NQ; ++k) s += MJ[k][i] * (c->Dq[k] * MJ[k][j]);
+        E[i][j] = E[i][j] + s;
+      }
+  if (!gacx_cholesky(A, 6, L)) return 0;
+  for (j = 0; j < 6; ++j) /* X = L^-1 E, then Y = L^-1 X^T = L^-1 E L^-T */
+    for (i = 0; i < 6; ++i) {
+      double s = E[i][j];
+      for (k = 0; k < i; ++k) s -= L[i][k] * X[k][j];
+      X[i][j] = s / L[i][i];
+    }
+  for (j = 0; j < 6; ++j)
+    for (i = 0; i < 6; ++i) {
+      double s = X[j][i];
+      for (k = 0; k < i; ++k) s -= L[i][k] * Y[k][j];
+      Y[i][j] = s / L[i][i];
+    }
+  gacx_jacobi(Y, 6, 0);
+  top = 0;
+  for (i = 1; i < 6; ++i)
+    if (Y[i][i] > Y[top][top]) top = i;
+  worst = c->prm.dt * Y[top][top];
+  c->law_damping_scale = worst <= cap ? 1.0 : cap / worst;
+  for (i = 0; i < 6; ++i)
+    for (j = 0; j < 6; ++j) c->E[i][j] = E[i][j] * c->law_damping_scale;
+  return 1;
+}
+
+/* GACController._operational_space: Lambda^-1 and what comes with it, recomputed every few cycles or after motion. */
+static int gacx_refresh(gacx_ctx* c, const gacx_phase_info* ph, const gacx_kin* kin, const double* q) {
+  double A[6][6], H[6][6], w[6], beta, LU[GACX_NQ * GACX_NQ], Minv[GACX_NQ][GACX_NQ], col[GACX_NQ];
+  double MJ[GACX_NQ][6], wB[6], wA[6], wE[6], waw, e_all, motion = 0.0;
+  int piv[GACX_NQ], i, j, k, level;
   c->since_refresh += 1;
   if (c->have_qref)
     for (i = 0; i < GACX_NQ; ++i) motion = gacx_max(motion, fabs(q[i] - c->q_ref[i]));
-  refresh = !c->have_A || !c->have_qref || c->since_refresh >= GACX_REFRESH_CYCLES || motion > GACX_REFRESH_MOTION;
-  if (refresh) {
-    double A[6][6], beta;
-    if (!gacx_operational_space(c, ph, kin, A, &beta)) return 0;
-    memcpy(c->A, A, sizeof A);
-    c->have_A = 1;
-    c->nu_all = 0.5 * beta;
-    memcpy(c->q_ref, q, sizeof c->q_ref);
-    c->have_qref = 1;
-    c->since_refresh = 0;
+  if (c->have_A && c->have_qref && c->since_refresh < GACX_REFRESH_CYCLES && !(motion > GACX_REFRESH_MOTION)) return 1;
+  if (!gacx_operational_space(c, ph, kin, A, &beta, w, H)) return 0;
+  for (i = 0; i < GACX_NQ; ++i) /* M^-1 (numpy.linalg.inv: LU, then the columns of the identity) */
+    for (j = 0; j < GACX_NQ; ++j) LU[i * GACX_NQ + j] = kin->M[i][j];
+  if (!gacx_lu(LU, GACX_NQ, GACX_NQ, piv)) return 0;
+  for (j = 0; j < GACX_NQ; ++j) {
+    for (i = 0; i < GACX_NQ; ++i) col[i] = i == j ? 1.0 : 0.0;
+    gacx_lu_solve(LU, GACX_NQ, GACX_NQ, piv, col);
+    for (i = 0; i < GACX_NQ; ++i) Minv[i][j] = col[i];
   }
+  for (i = 0; i < GACX_NQ; ++i) /* M^-1 J^T */
+    for (j = 0; j < 6; ++j) {
+      double s = 0.0;
+      for (k = 0; k < GACX_NQ; ++k) s += Minv[i][k] * kin->J[j][k];
+      MJ[i][j] = s;
+    }
+  if (!gacx_law_damping(c, (const double(*)[6])A, (const double(*)[6])MJ)) return 0;
+  memcpy(c->Minv, Minv, sizeof Minv);
+  c->have_minv = 1;
+  memcpy(c->A, A, sizeof A);
+  memcpy(c->H, H, sizeof H);
+  for (i = 0; i < 6; ++i) /* J M^-1 D M^-1 J^T: the arm's viscous joint friction seen in task space */
+    for (j = 0; j < 6; ++j) {
+      double s = 0.0;
+      for (k = 0; k < GACX_NQ; ++k) s += MJ[k][i] * (gacx_joint_damping[k] * MJ[k][j]);
+      c->B[i][j] = s;
+    }
+  c->have_A = 1;
+  c->nu_all = 0.5 * beta;
+  for (j = 0; j < 6; ++j) {
+    double sb = 0.0, sa = 0.0, se = 0.0;
+    for (i = 0; i < 6; ++i) {
+      sb += w[i] * c->B[i][j];
+      sa += w[i] * A[i][j];
+      se += w[i] * c->E[i][j];
+    }
+    wB[j] = sb;
+    wA[j] = sa;
+    wE[j] = se;
+  }
+  /* the friction and the law's damping rates along the lightest constrained direction, each level's bound there */
+  waw = gacx_dot(wA, w, 6);
+  c->c_all = c->prm.dt * gacx_dot(wB, w, 6) / waw;
+  e_all = c->prm.dt * gacx_dot(wE, w, 6) / waw;
+  for (level = 0; level <= c->prm.delay_margin; ++level)
+    gacx_render(c, level, c->c_all, e_all, &c->bound_all[level][0], &c->bound_all[level][1]);
+  memcpy(c->q_ref, q, sizeof c->q_ref);
+  c->have_qref = 1;
+  c->since_refresh = 0;
+  return 1;
+}
+
+/* Python's round() of a non-negative float to an integer (half to even), clamped far beyond any run. */
+static long long gacx_round_even(double x) {
+  double r = floor(x + 0.5);
+  if (!(x < 1e15)) return 1000000000000000LL;
+  if (r - x == 0.5 && fmod(r, 2.0) != 0.0) r -= 1.0;
+  return (long long)r;
+}
+
+/* GACController._safe: the safe law of one cycle (docs/safety.md); 0 where Python raises (a singular matrix, a
+   render bound of 0). */
+static int gacx_gac_safe(gacx_ctx* c, const gacx_phase_info* ph, const double* q, const double* qdot, gacx_cycle* cy,
+                         gacx_output* o) {
+  const gacx_kin* kin = cy->kin;
+  const gacx_solution* sol = &cy->sol;
+  const double dt = c->prm.dt;
+  double psi = sol->psi, rho, grad[6], ga[6], nu, a[GACX_NQ], V, S, S_max, tau_g, tau_x, deficit, task[GACX_NQ];
+  double demand = 0.0;
+  gacx_shape sh;
+  int i, j, flags, stale, plausible_max;
+  if (!gacx_refresh(c, ph, kin, q)) return 0;
   rho = sqrt(gacx_max(psi, 0.0));
   for (i = 0; i < 6; ++i) grad[i] = rho > 1e-12 ? ph->m6[i] * sol->e[i] / (2.0 * rho) : 0.0; /* grad rho = M6 e* / (2 rho) */
   for (j = 0; j < 6; ++j) {
@@ -887,47 +1312,101 @@ static int gacx_gac_safe(gacx_ctx* c, const gacx_phase_info* ph, const double* q
     ga[j] = s;
   }
   nu = gacx_dot(ga, grad, 6); /* the inverse inertia along grad rho */
-  if (nu <= 0.0) nu = c->nu_all;
   gacx_jtu((const double(*)[GACX_NQ])kin->J, grad, a); /* joint torque per unit barrier slope */
-  sh.k = c->k;
-  sh.K_max = c->kappa / (nu * dt * dt);
-  sh.S_max = gacx_slope_limit(kin->g, a);
-  sh.P_max = c->kappa / (2.0 * c->nu_all * dt * dt);
-  sh.have_knee = 0;
-  sh.rho_c = sh.V_c = sh.S_c = sh.K_c = 0.0;
+  S_max = gacx_slope_limit(kin->g, a);
+  if (!gacx_barrier(c, c->level, grad, nu, S_max, &sh, &tau_g, &tau_x)) return 0;
   gacx_shape_evaluate(&sh, rho, &V, &S, &flags);
-  for (i = 0; i < 6; ++i) cy->u[i] = -S * grad[i] - c->D[i] * cy->v[i]; /* -V_rho grad rho is (17)'s barrier force */
-  rho_rate = gacx_dot(grad, cy->v, 6);
-  B = (flags & GACX_FLAG_CAPPED) ? c->beta / (nu * dt) : 0.0; /* the damping the render bound needs */
-  if (rho_rate > 0.0) { /* moving out: the leak the hold and the delay will cause next cycle (Colgate) */
-    double lag = (c->prm.delay_cycles + 0.5) * dt;
-    double K_next = gacx_shape_stiffness(&sh, rho + rho_rate * (lag + 0.5 * dt));
-    if (lag * dt * K_next * rho_rate * rho_rate > GACX_LEAK_GATE) {
-      B = gacx_max(B, gacx_min(lag * K_next, c->beta / (nu * dt)));
-      flags |= GACX_FLAG_PASSIVITY;
+  if (c->have_shape && c->shape.k == sh.k) {
+    /* the bounds follow the pose: a growth of the energy stored at this rho is taken only when the observer's
+       reserve pays for it, else the softer bound of the two is kept */
+    double V_prev, S_prev;
+    int flags_prev;
+    gacx_shape_evaluate(&c->shape, rho, &V_prev, &S_prev, &flags_prev);
+    if (!gacx_obs_affords(c, V - V_prev)) {
+      sh = gacx_shape_softest(&sh, &c->shape);
+      gacx_shape_evaluate(&sh, rho, &V, &S, &flags);
     }
   }
-  if (B > 0.0)
-    for (i = 0; i < 6; ++i) cy->u[i] -= B * rho_rate * grad[i];
-  if (rho >= 1.0) flags |= GACX_FLAG_OUTSIDE;
-  gacx_mx((const double(*)[GACX_NQ])kin->M, qdot, mq);
-  {
-    double r[GACX_NQ];
-    for (j = 0; j < GACX_NQ; ++j) {
+  /* the passivity observer on the controller's port: a leak raises the level at once (a softer barrier);
+     after a quiet time, one level down if the arm's response rules the longer delay out and it is affordable */
+  stale = c->have_seen && memcmp(c->seen_q, q, sizeof c->seen_q) == 0 && memcmp(c->seen_qdot, qdot, sizeof c->seen_qdot) == 0;
+  if (stale) { /* the same sample again: the observer bridges it, the delay estimator restarts */
+    gacx_obs_skip(c);
+    gacx_de_break_chain(c);
+    deficit = 0.0;
+  } else { /* the worst account among the delays the arm's response does not rule out (all of them at first) */
+    gacx_de_update(c, q);
+    deficit = gacx_obs_update(c, qdot, kin->g, V, c->de_plausible, S * sqrt(gacx_dot(a, a, GACX_NQ)),
+                              c->de_noise_var);
+  }
+  o->stale = stale;
+  plausible_max = 0;
+  for (j = 0; j <= c->prm.delay_margin; ++j)
+    if (c->de_plausible & (1 << j)) plausible_max = j;
+  memcpy(c->seen_q, q, sizeof c->seen_q);
+  memcpy(c->seen_qdot, qdot, sizeof c->seen_qdot);
+  c->have_seen = 1;
+  c->observed = 1;
+  c->holdoff -= 1;
+  c->since_down += 1;
+  if (deficit > 0.0) {
+    flags |= GACX_FLAG_PASSIVITY;
+    /* while the old level rings down, only a large deficit raises the level again */
+    if (c->level < c->prm.delay_margin && (c->holdoff <= 0 || deficit > GACX_ESCALATE_J)) {
+      int more;
+      if ((double)c->since_down * dt < c->quiet_needed) /* the last step down came too soon: wait longer */
+        c->quiet_needed = gacx_min(2.0 * c->quiet_needed, GACX_QUIET_MAX_S);
+      if (c->n_causes <= GACX_MAX_MARGIN) c->causes[c->n_causes++] = gacx_obs_deficient(c, c->de_plausible);
+      c->level += 1;
+      c->quiet = 0;
+      c->holdoff = c->ring_down;
+      if (!gacx_barrier(c, c->level, grad, nu, S_max, &sh, &tau_g, &tau_x)) return 0;
+      gacx_shape_evaluate(&sh, rho, &V, &S, &more);
+      gacx_obs_rebase(c);
+      flags |= more;
+    }
+  } else {
+    const int target = c->level - 1;
+    /* at once when the response rules out every delay whose account raised this level (a false alarm) */
+    const int cleared = c->n_causes > 0 && (c->causes[c->n_causes - 1] & c->de_plausible) == 0;
+    c->quiet += 1;
+    if (target >= plausible_max && (cleared || (double)c->quiet * dt >= c->quiet_needed)) {
+      gacx_shape stiffer;
+      double tau_gs, tau_xs, V_s, S_s;
+      int flags_s;
+      if (!gacx_barrier(c, target, grad, nu, S_max, &stiffer, &tau_gs, &tau_xs)) return 0;
+      gacx_shape_evaluate(&stiffer, rho, &V_s, &S_s, &flags_s);
+      c->quiet = 0;
+      if (gacx_obs_pay(c, V_s)) { /* the stiffer barrier stores more at this rho: paid from the reserve */
+        c->level = target;
+        c->since_down = 0;
+        if (c->n_causes > 0) c->n_causes -= 1;
+        sh = stiffer;
+        tau_g = tau_gs;
+        tau_x = tau_xs;
+        V = V_s;
+        S = S_s;
+        flags = flags_s;
+      }
+    }
+  }
+  for (i = 0; i < 6; ++i) /* (17)'s barrier force -V_rho grad rho and damping (as much as the loop renders) */
+    cy->u[i] = -S * grad[i] - (c->law_damping_scale * c->D[i]) * cy->v[i];
+  if (rho > 1e-12) { /* damping proportional to the barrier's stiffness: tau_g V_rhorho along grad rho, tau_x V_psi H* */
+    const double V_psi = 0.5 * S / rho, K_g = gacx_shape_stiffness(&sh, rho);
+    const double along = (tau_g * K_g - 2.0 * tau_x * V_psi) * gacx_dot(grad, cy->v, 6), across = tau_x * V_psi;
+    double Hv[6];
+    for (i = 0; i < 6; ++i) {
       double s = 0.0;
-      for (i = 0; i < GACX_NQ; ++i) s += qdot[i] * kin->M[i][j];
-      r[j] = s;
+      for (j = 0; j < 6; ++j) s += c->H[i][j] * cy->v[j];
+      Hv[i] = s;
     }
-    kinetic = 0.5 * gacx_dot(r, qdot, GACX_NQ);
+    for (i = 0; i < 6; ++i) cy->u[i] -= along * grad[i] + across * Hv[i];
   }
-  cdamp = gacx_observer_damping(gacx_observer_update(c, kinetic + V, wrench, cy->v), kinetic);
+  if (rho >= 1.0) flags |= GACX_FLAG_OUTSIDE;
   gacx_jtu((const double(*)[GACX_NQ])kin->J, cy->u, task);
   if (c->joint_damping)
-    for (i = 0; i < GACX_NQ; ++i) task[i] -= c->Dq[i] * qdot[i];
-  if (cdamp > 0.0) {
-    flags |= GACX_FLAG_PASSIVITY;
-    for (i = 0; i < GACX_NQ; ++i) task[i] -= (cdamp / dt) * mq[i];
-  }
+    for (i = 0; i < GACX_NQ; ++i) task[i] -= (c->law_damping_scale * c->Dq[i]) * qdot[i];
   for (i = 0; i < GACX_NQ; ++i) { /* the demand before the limits; a NaN stays (numpy's max propagates it) */
     double r = fabs(kin->g[i] + task[i]) / gacx_tau_limit[i];
     if (isnan(r) || r > demand) demand = r;
@@ -942,13 +1421,12 @@ static int gacx_gac_safe(gacx_ctx* c, const gacx_phase_info* ph, const double* q
   o->rho = rho;
   o->K_max = sh.K_max;
   o->S_max = sh.S_max;
-  o->passivity_damping = cdamp;
   return 1;
 }
 
 /* Controller.control / GACController.control: the law of one cycle from a plausible sample; 0 where Python raises. */
-static int gacx_control(gacx_ctx* c, const gacx_phase_info* ph, const double* q, const double* qdot, const double* wrench,
-                        gacx_cycle* cy, gacx_output* o) {
+static int gacx_control(gacx_ctx* c, const gacx_phase_info* ph, const double* q, const double* qdot, gacx_cycle* cy,
+                        gacx_output* o) {
   const gacx_kin* kin = cy->kin;
   double u_joint[GACX_NQ];
   int i, max_it = ph->max_iterations;
@@ -968,7 +1446,7 @@ static int gacx_control(gacx_ctx* c, const gacx_phase_info* ph, const double* q,
   if (c->controller == GACX_GAC) {
     const double psi = cy->sol.psi;
     double T, J_T, s;
-    if (c->safety) return gacx_gac_safe(c, ph, q, qdot, wrench, cy, o);
+    if (c->safety) return gacx_gac_safe(c, ph, q, qdot, cy, o);
     if (!(psi < 1.0)) { /* (17) is undefined outside the tube */
       c->flags |= GACX_FLAG_UNDEFINED;
       c->V = NAN;
@@ -988,6 +1466,31 @@ static int gacx_control(gacx_ctx* c, const gacx_phase_info* ph, const double* q,
   if (c->joint_damping)
     for (i = 0; i < GACX_NQ; ++i) cy->tau[i] -= c->Dq[i] * qdot[i];
   return 1;
+}
+
+/* GACController.command after the base class's: the observer and the delay estimator see the torque of every
+   cycle (tau, gravity included, within the limits), and a cycle without a plausible sample breaks their chains. */
+static void gacx_gac_command(gacx_ctx* c, const double* tau) {
+  int i, j;
+  if (!c->observed) {
+    gacx_obs_break_chain(c);
+    gacx_de_break_chain(c);
+  }
+  c->observed = 0;
+  gacx_obs_command(c, tau);
+  if (c->have_last_tau && c->have_minv) { /* T^2 M^-1 (tau_k - tau_{k-1}) */
+    double d[GACX_NQ], x[GACX_NQ];
+    const double dt2 = c->prm.dt * c->prm.dt;
+    for (i = 0; i < GACX_NQ; ++i) d[i] = tau[i] - c->last_tau[i];
+    for (i = 0; i < GACX_NQ; ++i) {
+      double s = 0.0;
+      for (j = 0; j < GACX_NQ; ++j) s += c->Minv[i][j] * d[j];
+      x[i] = dt2 * s;
+    }
+    gacx_de_command_change(c, x);
+  }
+  memcpy(c->last_tau, tau, sizeof c->last_tau);
+  c->have_last_tau = 1;
 }
 
 /* ---- phases ---- */
@@ -1027,12 +1530,15 @@ static int gacx_begin_phase(gacx_ctx* c, int phase, const double* anchor) {
   c->safety = c->prm.safety < 0 ? ph->safety : c->prm.safety;
   c->k = ph->k;
   memcpy(c->D, ph->D, sizeof c->D);
-  c->kappa = gacx_render_kappa[c->prm.delay_cycles];
-  c->beta = gacx_render_beta[c->prm.delay_cycles];
-  c->have_A = 0;
+  c->have_A = 0; /* GACController.on_phase: the operational space anew, the observer's accounts too */
   c->have_qref = 0;
   c->nu_all = 0.0;
+  c->c_all = 0.0;
+  c->law_damping_scale = 1.0;
   c->since_refresh = 0;
+  c->quiet = 0;
+  gacx_obs_break_chain(c); /* a new phase stores its energy in a new barrier: a new account */
+  gacx_obs_rebase(c);
   c->dc_started = 0;
   c->joint_damping = 0;
   for (i = 0; i < GACX_NQ; ++i)
@@ -1116,7 +1622,7 @@ static int gacx_cycle_run(gacx_ctx* c, const gacx_input* in, const gacx_kin* kin
     gacx_stopped(c, &cy, kin_raw, q_fin, qdot, 0);
     goto done;
   }
-  if (!gacx_control(c, ph, q, qdot, in->wrench_ext, &cy, o)) { /* Python would have raised: a safe stop */
+  if (!gacx_control(c, ph, q, qdot, &cy, o)) { /* Python would have raised: a safe stop */
     c->errors += 1;
     c->flags |= GACX_FLAG_ERROR;
     cy.have_nearest = 0;
@@ -1126,6 +1632,7 @@ static int gacx_cycle_run(gacx_ctx* c, const gacx_input* in, const gacx_kin* kin
 done:
   if (cy.kin == 0) placeholder = 1; /* nothing to stand on: zero torque, no pose */
   else gacx_limited(c, &cy, &demand);
+  if (c->controller == GACX_GAC) gacx_gac_command(c, cy.tau);
   /* the output */
   o->flags = c->flags;
   o->phase = c->phase;
@@ -1159,7 +1666,15 @@ done:
   }
   o->have_energy = have_energy;
   o->stored_energy = have_energy ? energy : 0.0;
-  o->observer_energy = c->obs_energy;
+  if (c->controller == GACX_GAC) {
+    o->level = c->level;
+    o->delay_lag = c->de_lag;
+    o->delay_plausible = c->de_plausible;
+    o->observer_energy = gacx_obs_energy(c);
+    o->observer_band = c->obs_band;
+    o->noise_var = c->de_noise_var;
+    o->law_damping_scale = c->safety ? c->law_damping_scale : 1.0;
+  }
   o->rejected = c->rejected;
   o->errors = c->errors;
   memcpy(o->anchor, c->anchor, sizeof o->anchor);
@@ -1183,7 +1698,9 @@ done:
   gacx_sanitize(&o->K_max, 1);
   gacx_sanitize(&o->S_max, 1);
   gacx_sanitize(&o->observer_energy, 1);
-  gacx_sanitize(&o->passivity_damping, 1);
+  gacx_sanitize(&o->observer_band, 1);
+  gacx_sanitize(&o->noise_var, 1);
+  gacx_sanitize(&o->law_damping_scale, 1);
   gacx_sanitize(o->anchor, 7);
   if (!valid) o->status = GACX_BAD_INPUT;
   else if (c->flags & (GACX_FLAG_SAFE_STOP | GACX_FLAG_SOLVER | GACX_FLAG_UNDEFINED | GACX_FLAG_ERROR)) o->status = GACX_STOPPED;
@@ -1199,6 +1716,7 @@ void gacx_default_params(gacx_params* p) {
   p->controller = GACX_GAC;
   p->safety = -1;
   p->delay_cycles = 1;
+  p->delay_margin = GACX_DELAY_MARGIN;
   p->dt = 1e-3;
   p->max_iterations = 0;
   p->dc = gacx_dc_defaults;
@@ -1212,6 +1730,7 @@ static int gacx_params_ok(const gacx_params* p) {
   if (p->controller < GACX_GAC || p->controller > GACX_DC) return 0;
   if (p->safety < -1 || p->safety > 1) return 0;
   if (p->delay_cycles < 0 || p->delay_cycles > GACX_MAX_DELAY) return 0;
+  if (p->delay_margin < 0 || p->delay_margin > GACX_MAX_MARGIN) return 0;
   if (!(isfinite(p->dt) && p->dt > 0.0 && p->dt <= 1.0)) return 0;
   if (p->max_iterations < 0 || p->max_iterations > GACX_MAX_ITERATIONS) return 0;
   if (!(isfinite(d->sigma0_t) && d->sigma0_t > 0.0 && isfinite(d->sigma0_r) && d->sigma0_r > 0.0)) return 0;
@@ -1229,6 +1748,11 @@ int gacx_init(gacx_ctx* ctx, const gacx_params* params) {
   if (!gacx_params_ok(&p)) return GACX_BAD_ARGUMENT;
   ctx->prm = p;
   ctx->controller = p.controller;
+  gacx_obs_reset(ctx); /* GACController.__init__ */
+  gacx_de_reset(ctx);
+  ctx->since_down = 1LL << 30;
+  ctx->quiet_needed = GACX_QUIET_S;
+  ctx->ring_down = gacx_round_even(GACX_RING_DOWN_S / p.dt);
   ctx->initialised = 1;
   return GACX_OK;
 }

@@ -59,7 +59,8 @@ extern "C" {
 #define GACX_FLAG_OUTSIDE 1     /* psi* >= 1: the bounded recovery law acted (safe GAC) */
 #define GACX_FLAG_CAPPED 2      /* the barrier's stiffness reached what the sampled loop can render */
 #define GACX_FLAG_SLOPE 4       /* the barrier force reached what the joint torque limits allow */
-#define GACX_FLAG_PASSIVITY 8   /* the passivity observer/controller added damping */
+#define GACX_FLAG_PASSIVITY 8   /* the port's passivity observer saw a deficit (the loop generated energy):
+                                   the barrier is designed for one more cycle of delay (out.level) */
 #define GACX_FLAG_REJECTED 16   /* the sample was implausible: the last good one was used */
 #define GACX_FLAG_SAFE_STOP 32  /* safe stop: damping -(0.1/T) M qdot only (gravity left to the arm) */
 #define GACX_FLAG_SOLVER 64     /* the nearest-pose solve failed this cycle (safe stop for the cycle) */
@@ -84,6 +85,8 @@ typedef struct {
   int safety;         /* -1: each phase's gains.safety (default: on); 0: the paper's law (17) exactly
                          in every phase (gac's "gac-paper"); 1: the safety layer in every phase */
   int delay_cycles;   /* the loop's actuation delay, cycles, 0..GACX_MAX_DELAY (LWR4+ FRI: 1) */
+  int delay_margin;   /* extra delay, cycles, 0..GACX_MAX_MARGIN (default 2), the safe barrier can be
+                         designed for when its passivity observer sees a leak (gac.py DELAY_MARGIN) */
   double dt;          /* control period T, s (default 1e-3) */
   int max_iterations; /* Newton iterations per solve, at most each phase's nearest.max_iterations
                          (0: those); fewer lower the worst case (GACX_MAX_EVALUATIONS is for 0) */
@@ -96,7 +99,8 @@ typedef struct {
   double q[GACX_NQ];          /* measured joint positions, rad */
   double qdot[GACX_NQ];       /* measured joint velocities, rad/s */
   double wrench_ext[6];       /* measured external wrench on the robot at the tool point, [f; m] world
-                                 (N, Nm): the passivity observer's port (FRI: estimated TCP force) */
+                                 (N, Nm; FRI: estimated TCP force). No law reads it: the safe GAC's
+                                 passivity observer watches the controller's own port (q, qdot, tau) */
   double wrench_contact[6];   /* the wrench of the contact a phase switch "when: contact" watches
                                  (e.g. a tool force sensor); only |f| is used. Without a separate
                                  sensor pass wrench_ext (the hand's force then counts too) */
@@ -120,6 +124,11 @@ typedef struct {
   int iterations;             /* Newton iterations of this cycle's solve */
   long long rejected;         /* samples the measurement guard has rejected since gacx_init */
   long long errors;           /* numerical failures inside the law since gacx_init (a safe stop each) */
+  /* the safe GAC's delay levels (gac.py GACController; 0 for the other controllers) */
+  int level;                  /* the extra delay, cycles, the barrier is designed for (0: delay_cycles) */
+  int delay_lag;              /* the longest extra delay the arm's response to the commands shows, cycles */
+  int delay_plausible;        /* bit j: an extra delay of j cycles is not ruled out by the arm's response */
+  int stale;                  /* 1: this cycle's q and qdot repeat the last observed ones (a stale packet) */
   /* (the doubles are contiguous, from t to anchor: a binding may copy them in one go) */
   double t;                   /* input.t */
   double tau[GACX_NQ];        /* THE joint torque to command, Nm, gravity EXCLUDED: J^T uT - Dq qdot
@@ -136,8 +145,10 @@ typedef struct {
   double pd[3], Qd[4], e[6];  /* xd(sigma*) and e* = [p - pd; JQd^T (Q - Qd)] (33) */
   double rho;                 /* sqrt(psi*) (safe GAC) */
   double K_max, S_max;        /* the barrier's stiffness and slope bounds of this cycle (safe GAC), J */
-  double observer_energy;     /* the passivity observer's energy, J (<= 0.05; < 0: the loop generated energy) */
-  double passivity_damping;   /* c of the passivity controller's -(c/T) M qdot this cycle */
+  double observer_energy;     /* the port observer's worst account, J (<= 0.01; < 0: the loop generated energy) */
+  double observer_band;       /* the dead band of its last update, J (a deficit counts beyond it) */
+  double noise_var;           /* the positions' noise variance the delay estimator sees, rad^2 */
+  double law_damping_scale;   /* the share of the task's D and Dq the loop can render at this pose (safe GAC) */
   double anchor[7];           /* the anchor [p; Q] of the current phase */
 } gacx_output;
 
@@ -158,22 +169,36 @@ typedef struct {
   int initialised, started, phase, cycles_in_phase, controller, safety, joint_damping;
   double anchor[7];
   /* the phase's gains */
-  double k, D[6], Dq[GACX_NQ], kappa, beta;
+  double k, D[6], Dq[GACX_NQ];
   /* the nearest-pose tracker */
   double z[GACX_Z_SIZE], out[GACX_OUT_SIZE], w[GACX_SZ_W];
   long long iw[GACX_SZ_IW];
   double sigma[GACX_MAX_M], pd[3], qd[4];
   double gc_q0[4], gc_dq0[4];
-  /* the operational-space inertia, refreshed every few cycles */
-  int have_A, have_qref, since_refresh;
-  double A[6][6], nu_all, q_ref[GACX_NQ];
+  /* the operational-space inertia and what comes with it, refreshed every few cycles (gac.py) */
+  int have_A, have_qref, since_refresh, have_minv;
+  double A[6][6], H[6][6], B[6][6], E[6][6], Minv[GACX_NQ][GACX_NQ], nu_all, c_all, law_damping_scale;
+  double q_ref[GACX_NQ];
+  double bound_all[GACX_MAX_MARGIN + 1][2]; /* each level's (kappa, beta) along the lightest constrained direction */
   /* the barrier of the last safe cycle, the stored energy */
   int have_shape;
   gacx_shape shape;
   double V;
-  /* the passivity observer */
-  int obs_have_prev;
-  double obs_energy, obs_storage, obs_wrench[6], obs_v[6];
+  /* the delay levels (GACController.level, _quiet, _holdoff, _since_down, _quiet_needed) */
+  int level, have_seen, observed, have_last_tau;
+  long long quiet, holdoff, since_down, ring_down;
+  int causes[GACX_MAX_MARGIN + 1], n_causes; /* GACController._causes: the accounts (bits) whose deficit raised each level */
+  double quiet_needed, seen_q[GACX_NQ], seen_qdot[GACX_NQ], last_tau[GACX_NQ];
+  /* the port observer (safety.py PortObserver): the torque history is a ring of obs_cap entries */
+  int obs_have_prev, obs_span, obs_cap, obs_head, obs_len;
+  double obs_energies[GACX_MAX_MARGIN + 1], obs_band, obs_prev_qdot[GACX_NQ], obs_prev_g[GACX_NQ], obs_prev_V;
+  double obs_torques[GACX_TORQUE_HISTORY][GACX_NQ];
+  /* the delay estimator (safety.py DelayEstimator): rings of positions and command changes */
+  int de_lag, de_plausible, de_q_head, de_q_len, de_x_cap, de_x_head, de_x_len;
+  double de_forget, de_noise_var, de_Y, de_count;
+  double de_G[GACX_MAX_MARGIN + 1][GACX_MAX_MARGIN + 1], de_C[GACX_MAX_MARGIN + 1];
+  double de_block[(GACX_MAX_MARGIN + 1) * (GACX_MAX_MARGIN + 2) / 2 + GACX_MAX_MARGIN + 3];
+  double de_q[4][GACX_NQ], de_x[GACX_CHANGE_HISTORY][GACX_NQ];
   /* the measurement guard */
   int have_good, have_last, since_good, bad_streak, good_streak, stopped;
   long long rejected, errors;
