@@ -11,8 +11,11 @@ operator, and the paper's experiments. The layers, lowest first:
 The names most programs need are importable from here::
 
     from gac_cli import load_task, simulate
-    task = load_task("task_library/cutting.yaml")
-    result = simulate(task, "gac")
+    task = load_task("cutting")          # a library name or a task file
+    result = simulate(task, "gac", 3)    # subject 3, as gac simulate --subject 3
+    print(result.summary(), result.metrics.energy_J)
+
+(docs/api.md).
 
 They are loaded on first use, so ``import gac_cli`` itself stays cheap.
 """

@@ -84,11 +84,12 @@ class UnknownNameError(GacError, ValueError):
         unknown controller 'gca'; valid: gac, gc, dc (did you mean 'gac'?)
     """
 
-    def __init__(self, kind: str, name: object, valid: Iterable[str], context: str = ""):
+    def __init__(self, kind: str, name: object, valid: Iterable[str], context: str = "", suggestion: str | None = None):
         self.kind = kind
         self.name = str(name)
         self.valid = list(valid)
-        close = difflib.get_close_matches(self.name, self.valid, n=1, cutoff=0.6)
+        # ``suggestion``: the caller knows better than spelling (a dotted field whose last part is another's)
+        close = [suggestion] if suggestion else difflib.get_close_matches(self.name, self.valid, n=1, cutoff=0.6)
         where = f" {context}" if context else ""
         hint = f" (did you mean '{close[0]}'?)" if close else ""
         listing = ", ".join(self.valid) if self.valid else "none"

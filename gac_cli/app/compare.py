@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from gac_cli.analysis.metrics import UNITS
+from gac_cli.analysis.metrics import PASSIVITY_TOLERANCE_J, UNITS
 from gac_cli.analysis.statistics import PairedTest
 from gac_cli.app.output import dump_json, write_atomic
 from gac_cli.app.study import Study, study_from_text
@@ -85,6 +85,19 @@ class RunRecord:
     wall_time_s: float = 0.0
 
 
+def _others_text(others: dict[str, dict[str, int]], lead: str) -> str:
+    """``"; time limit: GAC 1, DC 2"``: the runs that neither completed nor were abandoned, or ""."""
+    kinds = sorted({k for counts in others.values() for k in counts})
+    parts = [f"{k}: " + ", ".join(f"{c.upper()} {n[k]}" for c, n in others.items() if n.get(k)) for k in kinds]
+    return (lead + "; ".join(parts)) if parts else ""
+
+
+def _broke(metrics: dict[str, float]) -> bool:
+    """A run that left the tube or whose passivity check failed (or could not be made)."""
+    psi, residual = metrics.get("max_psi", float("nan")), metrics.get("passivity_residual_J", float("nan"))
+    return not psi < 1.0 or not residual <= PASSIVITY_TOLERANCE_J
+
+
 @dataclass
 class Comparison:
     """All runs and the paired tests."""
@@ -107,6 +120,29 @@ class Comparison:
         """Number of subjects who gave up, per controller."""
         return {c: sum(r.status == "abandoned" for r in self.records if r.controller == c) for c in self.controllers}
 
+    def other_statuses(self) -> dict[str, dict[str, int]]:
+        """Per controller, how many runs ended otherwise than completed or abandoned (``time limit``,
+        ``diverged: ...``), so that the counts add up to the subjects."""
+        out: dict[str, dict[str, int]] = {}
+        for c in self.controllers:
+            counts: dict[str, int] = {}
+            for r in self.records:
+                if r.controller == c and not r.completed and r.status != "abandoned":
+                    key = "diverged" if r.status.startswith("diverged") else r.status
+                    counts[key] = counts.get(key, 0) + 1
+            out[c] = counts
+        return out
+
+    def broke_the_tube(self) -> dict[str, int]:
+        """Runs of each GAC controller (``gac``, ``gac-paper``) that left the tube (max psi* >= 1) or failed the
+        passivity check (residual above the tolerance, or none): what GAC promises, per controller. The other
+        controllers promise neither and are not counted."""
+        out = {}
+        for c in self.controllers:
+            if c.startswith("gac"):
+                out[c] = sum(_broke(r.metrics) for r in self.records if r.controller == c)
+        return out
+
     def values(self, metric: str, controller: str) -> np.ndarray:
         """Per-subject values of one metric (ordered by subject)."""
         rs = sorted((r for r in self.records if r.controller == controller), key=lambda r: r.subject)
@@ -122,6 +158,8 @@ class Comparison:
             "controllers": self.controllers,
             "completed": self.completed(),
             "abandoned": self.abandoned(),
+            "other_statuses": self.other_statuses(),
+            "left_tube_or_not_passive": self.broke_the_tube(),
             "metrics": [
                 {
                     "metric": t.metric,
@@ -290,8 +328,15 @@ def markdown_table(comp: Comparison) -> str:
     lines.append(
         "Completed: " + ", ".join(f"{c.upper()} {done[c]}/{comp.subjects}" for c in names)
         + "; abandoned: " + ", ".join(f"{c.upper()} {gave_up[c]}" for c in names)
+        + _others_text(comp.other_statuses(), "; ")
         + f" (operator model `{comp.operator}`, seed {comp.seed})."
     )  # fmt: skip
+    broke = comp.broke_the_tube()
+    if any(broke.values()):
+        lines.append(
+            "Left the tube or not passive: " + ", ".join(f"{c.upper()} {n}/{comp.subjects}" for c, n in broke.items())
+            + "."
+        )  # fmt: skip
     return "\n".join(lines)
 
 

@@ -218,7 +218,10 @@ def split_target(target: str, task: TaskModel) -> tuple[str, str]:
         "operator.TRAIT",
         "environment.OBJECT.FIELD",
     ]
-    raise UnknownNameError("parameter target", target, valid)
+    # a known field under the wrong group (gains.rm for bounds.rm): suggest by the last part, not by spelling
+    leaf = target.rsplit(".", 1)[-1]
+    same = [v for v in PHASE_FIELDS if v.rsplit(".", 1)[-1] == leaf]
+    raise UnknownNameError("parameter target", target, valid, suggestion=same[0] if same else None)
 
 
 # ----------------------------------------------------------------- a cell

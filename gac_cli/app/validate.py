@@ -110,6 +110,11 @@ class TaskReport:
         }
 
 
+#: below this share of the sigma box reachable by IK validate warns (the table shows the share always; the
+#: library's folding reaches 24 %, a box drawn far beyond the arm 0 %)
+BOX_REACH_WARN = 0.1
+
+
 def sample_box(lower: np.ndarray, upper: np.ndarray, n: int, seed: int = 0) -> np.ndarray:
     """Corners, centre and ``n`` uniform samples of the box (rows)."""
     m = len(lower)
@@ -242,6 +247,15 @@ def check_phase(
             d = ph.desired(s, anchor)
             hits += solve_ik(robot, Pose(d.p, d.Q / np.linalg.norm(d.Q)), q_start, max_iterations=100).success
         row.box_reachable_fraction = hits / len(box)
+        if row.box_reachable_fraction < BOX_REACH_WARN:
+            report.warnings.append(
+                Problem(
+                    f"only {row.box_reachable_fraction:.0%} of the sigma box is reachable ({hits} of {len(box)} "
+                    "samples: its corners, centre and random points, by IK from the plan's start): the tool can "
+                    "reach the plan but little of the region around it; shrink the box to where the arm can go",
+                    _loc(model, path + ("sigma", "upper")),
+                )
+            )
     # ambiguity of the nearest pose
     row.ambiguous_windows = count_ambiguous(ph, anchor, samples[: (30 if ph.m == 1 else 12)])
     if row.ambiguous_windows:
@@ -494,6 +508,72 @@ def _grid_minima(v: np.ndarray) -> np.ndarray:
     return np.argwhere(mask)
 
 
+def switch_sigmas(ph: PhaseModel, samples: int = 200) -> np.ndarray:
+    """Where a sigma switch of ``ph`` can fire (rows): along the operator's path (sigma0 -> via -> goal; the
+    straight line to the box's middle without a plan), every sigma past the threshold within one search window
+    ``alpha`` of it (the tracker's sigma* moves at most ``alpha`` a cycle, so the first cycle past the threshold
+    is within it), the exact crossing first. Empty for a contact switch or a switch the path never reaches."""
+    sw = ph.spec.switch
+    if not isinstance(sw, SigmaSwitch) or sw.name not in ph.spec.sigma.names:
+        return np.empty((0, ph.m))
+    j = ph.spec.sigma.names.index(sw.name)
+    above = sw.above is not None
+    thr = float(sw.above if above else sw.below)  # type: ignore[arg-type]
+    pts = plan_waypoints(ph)
+    path = [a + t * (b - a) for a, b in zip(pts[:-1], pts[1:]) for t in np.linspace(0.0, 1.0, samples)]
+    sig = np.clip(np.array(path), ph.lower, ph.upper)
+    past = sig[:, j] >= thr if above else sig[:, j] <= thr
+    if not past.any():
+        return np.empty((0, ph.m))
+    k = int(np.argmax(past))
+    out = []
+    if k > 0:  # the exact crossing between the last sample before and the first past
+        a, b = sig[k - 1], sig[k]
+        t = (thr - a[j]) / (b[j] - a[j]) if b[j] != a[j] else 1.0
+        out.append(a + t * (b - a))
+    beyond = sig[k:][np.abs(sig[k:, j] - thr) <= ph.alpha[j]]
+    return np.vstack([np.array(out).reshape(-1, ph.m), beyond])
+
+
+def check_switch_poses(model: TaskModel, index: int, anchor: np.ndarray, report: TaskReport) -> None:
+    """The next phase must start inside its tube wherever this phase's sigma switch can fire, not only at the goal.
+
+    A run anchors the next phase at the tool's pose when the switch fires
+    (p0b, Q0b of VI.B), so a phase written from ``anchor_p`` / ``anchor_Q``
+    starts on its task wherever that is; one written from constants starts
+    on it only at the pose it was written for. Each pose of
+    :func:`switch_sigmas` is checked as the next phase's start and anchor.
+    """
+    if index + 1 >= len(model.phases):
+        return
+    ph, nxt = model.phases[index], model.phases[index + 1]
+    sw = ph.spec.switch
+    worst: tuple[float, np.ndarray] | None = None
+    for s in switch_sigmas(ph):
+        d = ph.desired(s, anchor)
+        x = np.concatenate((d.p, d.Q / np.linalg.norm(d.Q)))
+        dn = nxt.desired(nxt.sigma0, x)
+        if float(x[3:] @ dn.Q) < 0:
+            x[3:] *= -1
+        psi = nxt.psi(nxt.sigma0, x, x)
+        if not math.isfinite(psi) or psi >= 1.0:
+            if worst is None or not psi < worst[0]:
+                worst = (psi, s)
+    if worst is not None and isinstance(sw, SigmaSwitch):
+        psi, s = worst
+        where = ", ".join(f"{n} = {v:.4g}" for n, v in zip(ph.spec.sigma.names, s))
+        report.errors.append(
+            Problem(
+                f"phase '{nxt.name}' starts outside its tube when the switch of phase '{ph.name}' fires at {where} "
+                f"(psi = {psi:.4g} >= 1): the switch fires as soon as {sw.name} is "
+                f"{'above' if sw.above is not None else 'below'} {sw.above if sw.above is not None else sw.below}, "
+                f"not at the goal; write phase '{nxt.name}' from anchor_p / anchor_Q (the pose at the switch), or "
+                "move the threshold to where the phase was written for",
+                model.source.locate(("phases", index + 1, "sigma", "initial")),
+            )
+        )
+
+
 def check_switches(model: TaskModel, report: TaskReport) -> None:
     """Phase switches: every phase but the last needs one, objects and names must exist, plans must fit."""
     spec = model.spec
@@ -594,8 +674,10 @@ def validate_file(path: str | Path, display_name: str | None = None) -> TaskRepo
     anchor = np.concatenate((x_start.p, x_start.Q))
     q_start = q0
     for i in range(len(model.phases)):
+        phase_anchor = anchor
         try:
             row, anchor, q_start = check_phase(model, i, anchor, robot, q_start, x_start, report)
+            check_switch_poses(model, i, phase_anchor, report)
         except (GacError, ValueError, RuntimeError) as exc:
             report.errors.append(Problem(f"check failed: {exc}", source.locate(("phases", i))))
             break

@@ -221,6 +221,17 @@ def print_comparison(comp: Any, task_name: str, data: dict[str, Any], out: Path)
     console.print(
         "abandoned: " + ", ".join(f"{c.upper()} {gave_up[c]}/{comp.subjects}" for c in names), highlight=False
     )
+    others = comp.other_statuses()
+    if any(others.values()):
+        kinds = sorted({k for counts in others.values() for k in counts})
+        for k in kinds:
+            line = ", ".join(f"{c.upper()} {others[c].get(k, 0)}/{comp.subjects}" for c in names)
+            console.print(escape(f"{k}: {line}"), highlight=False)
+    broke = comp.broke_the_tube()
+    if broke:
+        line = ", ".join(f"{c.upper()} {n}/{comp.subjects}" for c, n in broke.items())
+        style = "[bold yellow]warning:[/] " if any(broke.values()) else ""
+        console.print(f"{style}left the tube or not passive: {line}", highlight=False)
     figures = ", ".join(data["figures"])
     console.print(escape(f"per-subject data: {out / 'subjects.csv'}; figures: {figures}"), highlight=False)
     console.print(f"wall time: {comp.wall_time_s:.1f} s", highlight=False)

@@ -107,7 +107,9 @@ def simulate_cmd(
     psi* >= 1 and solver failures do not stop a run; the log up to that point
     is still written), or when the start pose is outside the tube: the run is
     refused, as gac validate rejects such a task (--allow-outside-start runs it,
-    flagged, and still exits 1).
+    flagged, and still exits 1). A GAC run (gac, gac-paper) that leaves the
+    tube or fails the passivity check ends with a warning and exit code 1:
+    GAC promises both.
     """
     from gac_cli.app.single_run import run_single
     from gac_cli.controllers import CONTROLLERS
@@ -179,7 +181,25 @@ def simulate_cmd(
             "of the tube or of passivity",
             highlight=False,
         )
-    raise typer.Exit(EXIT_FAILED if report.diverged or report.summary.get("start_outside") else EXIT_OK)
+    broke = _broke_the_promise(name, report.summary)
+    if broke:
+        err_console.print(f"[bold yellow]warning:[/] {escape(broke)}", highlight=False)
+    failed = report.diverged or report.summary.get("start_outside") or broke
+    raise typer.Exit(EXIT_FAILED if failed else EXIT_OK)
+
+
+def _broke_the_promise(controller: str, summary: dict[str, Any]) -> str:
+    """What a GAC run (``gac``, ``gac-paper``) broke of what GAC promises, or "": the tube (psi* < 1 at every
+    cycle) and passivity. The run then exits 1 (docs/cli.md). GC and DC promise neither."""
+    if not controller.startswith("gac"):
+        return ""
+    max_psi = summary["metrics"].get("max_psi", float("nan"))
+    broken = []
+    if not max_psi < 1.0:
+        broken.append(f"the tool left the tube (max psi* = {max_psi:.4g} >= 1)")
+    if summary.get("passive") is False:
+        broken.append(f"the passivity check failed (residual {summary['metrics'].get('passivity_residual_J'):.3g} J)")
+    return "; ".join(broken) + (": the run does not keep GAC's promise" if broken else "")
 
 
 def _video_size_or_exit(video: Path | None, size: str) -> tuple[int, int]:

@@ -66,7 +66,8 @@ def print_report(r: Any) -> None:
         console.print(f"  [yellow]warning[/] {escape(str(w))}", highlight=False, soft_wrap=True)
     if r.phases:
         t = Table(box=box.SIMPLE_HEAD, pad_edge=False, collapse_padding=True)
-        for col in ("phase", "m", "psi0", "win m", "win deg", "|Qd|-1", "reach", "margin deg", "solver", "ambig"):
+        cols = ("phase", "m", "psi0", "win m", "win deg", "|Qd|-1", "reach", "box", "margin deg", "solver", "ambig")
+        for col in cols:
             t.add_column(col, justify="right" if col not in ("phase", "solver") else "left", no_wrap=True)
         for p in r.phases:
             t.add_row(
@@ -77,14 +78,15 @@ def print_report(r: Any) -> None:
                 f"{p.window_angle_deg:.2f}",
                 f"{p.max_quaternion_norm_error:.0e}",
                 "yes" if p.reachable else "[red]no[/]",
+                "-" if p.box_reachable_fraction != p.box_reachable_fraction else f"{p.box_reachable_fraction:.0%}",
                 f"{p.min_joint_margin_deg:.1f}",
                 p.solver,
                 str(p.ambiguous_windows),
             )
         console.print(t)
         console.print(
-            "  win: alpha as a length/angle along the task; margin: smallest joint-limit margin along the plan; "
-            "ambig: windows with two minima of psi",
+            "  win: alpha as a length/angle along the task; reach: the plan; box: share of the sigma box reachable; "
+            "margin: smallest joint-limit margin along the plan; ambig: windows with two minima of psi",
             style="dim",
             highlight=False,
         )

@@ -33,6 +33,7 @@ import math
 import re
 from dataclasses import dataclass, field
 from importlib import metadata, resources
+from pathlib import Path
 from typing import Any
 
 import casadi as ca
@@ -51,6 +52,7 @@ from gac_cli.robot.model import RobotModel
 from gac_cli.robot.symbolic import SymbolicChain
 from gac_cli.task.model import PhaseModel, TaskModel
 from gac_cli.task.primitives.context import AffineHint, FreeHint, GreatCircleHint
+from gac_cli.taskfile.library import library_dir
 from gac_cli.taskfile.schema import ContactSwitch, SigmaSwitch
 
 PREFIX = "gacx"  #: the templates' name, replaced by the library's
@@ -524,6 +526,19 @@ def _law_constants() -> str:
     return "".join(lines)
 
 
+def _task_argument(task: TaskModel) -> str:
+    """What ``gac simulate`` takes for this task: its library name when it is the library's, else its file."""
+    if task.file:
+        path = Path(task.file)
+        try:
+            if path.resolve().parent == library_dir().resolve():
+                return task.name
+        except OSError:
+            pass
+        return str(path)
+    return task.name
+
+
 def _read_template(name: str) -> str:
     return resources.files("gac_cli.export").joinpath("templates", name).read_text(encoding="utf-8")
 
@@ -549,6 +564,13 @@ def _templates(
         "@JOINTS@": comment_safe(", ".join(robot.joint_names)),
         "@N_PHASES@": str(len(task.phases)),
         "@MAX_EVALUATIONS@": str(bound),
+        "@SIMULATE_TASK@": comment_safe(_task_argument(task)),
+        "@WORK_BOUND@": (
+            "no iterative search (every phase's nearest pose is a closed form) and"
+            if all(s == "closed" for s in solvers)
+            else f"at most `GACX_MAX_EVALUATIONS` ({bound}) evaluations of the task function (the projected Newton "
+            "search of the phases without a closed form), and"
+        ),
         "@PHASES@": "\n".join(
             f"| {i} | {comment_safe(ph.name)} | {ph.m} ({comment_safe(', '.join(ph.sigma_names))}) | {s} | "
             f"{comment_safe(_switch_text(ph)) or '-'} |"

@@ -49,7 +49,7 @@ import time
 from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import NamedTuple, Protocol, cast
+from typing import TYPE_CHECKING, NamedTuple, Protocol, cast
 
 import numpy as np
 
@@ -63,7 +63,14 @@ from gac_cli.robot.model import RobotModel
 from gac_cli.sim.environment import objects_from_spec
 from gac_cli.sim.faults import Faults
 from gac_cli.sim.hooks import RunHook
-from gac_cli.sim.human import DEFAULT_OPERATOR, Operator, SubjectParams, default_subject, make_operator
+from gac_cli.sim.human import (
+    DEFAULT_OPERATOR,
+    Operator,
+    SubjectParams,
+    default_subject,
+    make_operator,
+    sample_population,
+)
 from gac_cli.sim.log import LogRecorder, RunLog
 from gac_cli.sim.path import SampledPath
 from gac_cli.sim.plant import FRI_DELAY_CYCLES, Plant, PlantState
@@ -71,6 +78,9 @@ from gac_cli.sim.sensors import SensorFaults
 from gac_cli.task.model import PhaseModel, TaskModel
 from gac_cli.taskfile.schema import ContactSwitch, SigmaSwitch
 from gac_cli.typing import Array
+
+if TYPE_CHECKING:
+    from gac_cli.sim.metrics import Metrics, SafetyMetrics
 
 DT = 1e-3  #: control period of the LWR4+ FRI loop, s
 SETTLE_SPEED_M_S = 0.01  #: the tool counts as settled below this speed...
@@ -144,6 +154,41 @@ class SimulationResult:
     delay_cycles: int = 0  #: the plant's actuation delay, cycles
     #: psi(x0, sigma0) of the world's first phase at the start pose, as ``gac validate`` checks it (>= 1: outside)
     start_psi: float = 0.0
+
+    @property
+    def metrics(self) -> Metrics:
+        """The paper's metrics of this run (:func:`~gac_cli.sim.metrics.compute_metrics`): errors, E, d_p, d_o,
+        T_f, max psi*, the passivity residual; what ``gac simulate --json`` prints under ``metrics``."""
+        from gac_cli.sim.metrics import compute_metrics
+
+        return compute_metrics(self)
+
+    @property
+    def safety(self) -> SafetyMetrics:
+        """What docs/safety.md reports of this run (:func:`~gac_cli.sim.metrics.compute_safety`)."""
+        from gac_cli.sim.metrics import compute_safety
+
+        return compute_safety(self)
+
+    @property
+    def passive(self) -> bool | None:
+        """Whether the run passed the passivity check (None: no data), as ``gac simulate`` reports it."""
+        from gac_cli.sim.metrics import is_passive
+
+        return is_passive(self.metrics, self.safety.storage_undefined_cycles)
+
+    def summary(self) -> str:
+        """A few lines a person reads: status, T_f, the errors, E, max psi* and the passivity verdict."""
+        m = self.metrics
+        who = f"subject {self.subject}" if self.subject is not None else "a given operator"
+        passive = {True: "passive", False: "NOT passive", None: "passivity: no data"}[self.passive]
+        return (
+            f"{self.task}, {self.controller}, {who}: {self.status} after {m.duration_s:.2f} s\n"
+            f"  mean |e_p| {m.mean_position_error_m * 1e3:.3g} mm, mean theta_e {m.mean_angle_error_rad:.3g} rad, "
+            f"E {m.energy_J:.3g} J, d_p {m.path_length_m:.3g} m, d_o {m.rotation_path_rad:.3g} rad\n"
+            f"  max psi* {m.max_psi:.3g} ({'inside' if m.max_psi < 1.0 else 'LEFT'} the tube), {passive} "
+            f"(residual {m.passivity_residual_J:.2g} J)"
+        )
 
 
 class GuidedRun:
@@ -489,7 +534,7 @@ def start_psi(task: TaskModel, q0: Array | None = None, robot: RobotModel | None
 def simulate(
     task: TaskModel,
     controller: str | Controller,
-    subject: SubjectParams | None = None,
+    subject: SubjectParams | int | None = None,
     *,
     model: TaskModel | None = None,
     operator: Operator | str | None = None,
@@ -509,7 +554,10 @@ def simulate(
             environment objects, and the reference of the error metrics.
         controller: ``gac``, ``gc``, ``dc`` or a :class:`~gac_cli.controllers.base.Controller`
             (built for ``model``).
-        subject: the simulated person (default: subject 0 of the default population).
+        subject: the simulated person: a :class:`SubjectParams`, or an index ``i``
+            with the meaning of ``gac simulate --subject i``: subject ``i`` of the
+            population of ``seed`` (``sample_population(i + 1, seed)[i]``);
+            default subject 0 of the default population.
         model: the controller's task model (default: ``task``). When it differs,
             the log carries the errors against ``task`` under the usual names and the
             controller's own under ``model_*``.
@@ -533,6 +581,7 @@ def simulate(
     wall0 = time.perf_counter()
     own_model = task if model is None else model
     delay = FRI_DELAY_CYCLES if delay_cycles is None else delay_cycles
+    subject = _subject(subject, seed)
     faults = faults if faults is not None else Faults()
     dt = faults.plant.period_s if faults.plant.period_s is not None else DT
     if isinstance(controller, str):
@@ -565,6 +614,20 @@ def simulate(
     result = run.result(seed=seed, subject=subject.index if subject is not None else None)
     result.wall_time_s = time.perf_counter() - wall0
     return result
+
+
+def _subject(subject: object, seed: int) -> SubjectParams | None:
+    """``simulate``'s subject: a :class:`SubjectParams`, None, or an index into the population of ``seed``."""
+    if subject is None or isinstance(subject, SubjectParams):
+        return subject
+    if isinstance(subject, bool) or not isinstance(subject, int | np.integer):
+        raise TypeError(
+            f"simulate: subject must be a SubjectParams (gac_cli.sample_population), an int index as gac simulate "
+            f"--subject takes, or None for subject 0; got {type(subject).__name__} {subject!r}"
+        )
+    if subject < 0:
+        raise ValueError(f"simulate: subject index must be >= 0 (got {subject})")
+    return sample_population(int(subject) + 1, seed)[int(subject)]
 
 
 __all__ = ["DT", "Cycle", "GuidedRun", "SimulationResult", "simulate", "start_psi"]

@@ -270,6 +270,13 @@ def build_task(spec: TaskFile, source: SourceMap) -> TaskModel:
 
 
 def load_task(path: str | Path) -> TaskModel:
-    """Load, validate and build a task file; raises :class:`~gac_cli.errors.TaskFileError`."""
+    """Load, validate and build a task: a task file's path, or a library task's name as on the command line
+    (``load_task("cutting")``; ``gac tasks`` lists them). Raises :class:`~gac_cli.errors.TaskFileError` for a
+    file that is missing or invalid (located), :class:`~gac_cli.errors.GacError` for a name that is neither a
+    file nor in the library (listing the library's names)."""
+    if isinstance(path, str):
+        from gac_cli.taskfile.library import resolve_task
+
+        path = resolve_task(path)
     spec, source = load_task_file(path)
     return build_task(spec, source)

@@ -202,6 +202,12 @@ def _describe(err: Any, model: type[BaseModel] = TaskFile, what: str = "task") -
         schema_cmd = "gac schema" if what == "task" else f"gac schema {what}"
         return f"unknown key '{key}'{hint}: not part of the {what} format; check the spelling, see `{schema_cmd}`"
     if kind == "missing":
+        field_ = tuple(str(x) for x in err.get("loc", ()))
+        if what == "task" and field_[-2:] == ("robot", "q0_deg"):
+            return (
+                "required field is missing: the arm's start joints, deg; `gac q0 TASK` finds joints that put the "
+                "tool on the task at sigma0 and prints the `q0_deg: [...]` line to paste under `robot:`"
+            )
         return "required field is missing"
     if msg.startswith("Value error, "):
         msg = msg[len("Value error, ") :]

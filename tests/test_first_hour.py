@@ -1,0 +1,61 @@
+"""What a new user meets first (issue 20, item 4): hints that say what to do next."""
+
+from __future__ import annotations
+
+from helpers import ROOT
+
+from gac_cli.app.validate import BOX_REACH_WARN, validate_file
+
+
+def test_a_missing_q0_points_to_gac_q0(tmp_path):
+    text = "\n".join(
+        line for line in (ROOT / "task_library" / "cutting.yaml").read_text().split("\n") if "q0_deg" not in line
+    )
+    path = tmp_path / "no_q0.yaml"
+    path.write_text(text)
+    (err,) = validate_file(path, None).errors
+    assert err.location.field == "robot.q0_deg" and "gac q0" in err.message and err.location.line > 0
+
+
+def test_a_sigma_box_far_beyond_the_arm_is_a_warning_with_its_share(tmp_path):
+    text = (ROOT / "task_library" / "peg_in_hole.yaml").read_text()
+    text = text.replace("lower: [-0.10, -0.10, -0.15, 0.0]", "lower: [-5.0, -5.0, -5.0, 0.0]")
+    text = text.replace("upper: [0.10, 0.10, 0.03, 1.0]", "upper: [5.0, 5.0, 5.0, 1.0]")
+    path = tmp_path / "big_box.yaml"
+    path.write_text(text)
+    report = validate_file(path, None)
+    assert report.valid  # the plan itself is reachable
+    (row,) = report.phases
+    assert row.box_reachable_fraction < BOX_REACH_WARN
+    (w,) = [w for w in report.warnings if "of the sigma box is reachable" in w.message]
+    assert w.location.field == "phases[0].sigma.upper"
+    plain = validate_file(ROOT / "task_library" / "peg_in_hole.yaml", None)
+    assert plain.phases[0].box_reachable_fraction == 1.0 and not plain.warnings
+
+
+def test_the_exported_readme_names_a_command_that_runs(tmp_path):
+    """Its gac simulate line takes the task file's path for a task outside the library, the library name for one
+    of the library's; the evaluation bound is stated only where there is an iterative search."""
+    from gac_cli.export.generate import generate
+    from gac_cli.task import load_task
+
+    own = tmp_path / "my_cut.yaml"
+    own.write_text((ROOT / "task_library" / "cutting.yaml").read_text().replace("name: cutting", "name: my_cut", 1))
+    readme = generate(load_task(own)).files["README.md"]
+    assert f"gac simulate {own} --out run --states-csv" in readme and "MAX_EVALUATIONS` (" in readme
+    peg = generate(load_task("peg_in_hole")).files["README.md"]
+    assert "gac simulate peg_in_hole --out run" in peg and "no iterative search" in peg
+    assert "MAX_EVALUATIONS` (" not in peg
+
+
+def test_a_field_under_the_wrong_group_is_suggested_by_its_name():
+    import pytest
+
+    from gac_cli.app.study import split_target
+    from gac_cli.errors import UnknownNameError
+    from gac_cli.task import load_task
+
+    with pytest.raises(UnknownNameError, match=r"did you mean 'bounds.rm'\?"):
+        split_target("gains.rm", load_task("cutting"))
+    with pytest.raises(UnknownNameError, match=r"did you mean 'gains.k'\?"):
+        split_target("gain.k", load_task("cutting"))
