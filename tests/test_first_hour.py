@@ -59,3 +59,18 @@ def test_a_field_under_the_wrong_group_is_suggested_by_its_name():
         split_target("gains.rm", load_task("cutting"))
     with pytest.raises(UnknownNameError, match=r"did you mean 'gains.k'\?"):
         split_target("gain.k", load_task("cutting"))
+
+
+def test_piped_tables_are_not_cut_at_80_columns():
+    """Output to a pipe or a file is 160 columns wide unless $COLUMNS says otherwise (rich's default, 80, cut
+    the validate and compare tables' headers: "margin d…")."""
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k != "COLUMNS"}
+    p = subprocess.run(
+        [sys.executable, "-m", "gac_cli", "validate", "cutting"], capture_output=True, text=True, env=env, timeout=300
+    )
+    assert p.returncode == 0, p.stderr
+    assert "margin deg" in p.stdout and "ambig" in p.stdout and "…" not in p.stdout

@@ -60,3 +60,16 @@ def test_the_run_that_validate_rejects_leaves_the_tube_and_exits_non_zero(tmp_pa
     r = run_gac("simulate", str(_two_phase(tmp_path, 0.10)), "--out", str(tmp_path / "out"), "--json")
     assert r.code == 1 and "left the tube" in r.stderr
     assert json.loads(r.stdout)["metrics"]["max_psi"] > 1.0
+
+
+def test_a_contact_switch_is_checked_where_the_tool_can_press_the_object(tmp_path):
+    """Folding with its fold written from a constant point instead of anchor_p: wherever the PCB presses the case
+    wall with the switch's 1 N along the plan, the fold starts far outside its tube. The library's own folding
+    (written from the anchor) starts on its task wherever that is."""
+    text = (ROOT / "task_library" / "folding.yaml").read_text()
+    path = tmp_path / "fold_const.yaml"
+    path.write_text(text.replace("start: anchor_p", "start: [0.05, 0.55, 0.05]"))
+    report = validate_file(path, None)
+    (err,) = [e for e in report.errors if "when the switch of phase 'contact' fires" in e.message]
+    assert "presses 'case_wall' with 1 N" in err.message and err.location.field == "phases[1].sigma.initial"
+    assert validate_file(ROOT / "task_library" / "folding.yaml", None).valid

@@ -34,6 +34,7 @@ from gac_cli.pose import Pose
 from gac_cli.robot.ik import solve_ik
 from gac_cli.robot.model import RobotModel
 from gac_cli.robot.start import PathSegment, follow_path
+from gac_cli.sim.environment import objects_from_spec
 from gac_cli.sim.path import SampledPath
 from gac_cli.task.model import PhaseModel, TaskModel, build_task
 from gac_cli.task.plan import goal_of, phase_anchors, plan_waypoints
@@ -548,30 +549,70 @@ def check_switch_poses(model: TaskModel, index: int, anchor: np.ndarray, report:
         return
     ph, nxt = model.phases[index], model.phases[index + 1]
     sw = ph.spec.switch
-    worst: tuple[float, np.ndarray] | None = None
-    for s in switch_sigmas(ph):
-        d = ph.desired(s, anchor)
-        x = np.concatenate((d.p, d.Q / np.linalg.norm(d.Q)))
+    worst: tuple[float, str] | None = None
+    for x, where in _switch_poses(model, ph, anchor):
         dn = nxt.desired(nxt.sigma0, x)
         if float(x[3:] @ dn.Q) < 0:
             x[3:] *= -1
         psi = nxt.psi(nxt.sigma0, x, x)
-        if not math.isfinite(psi) or psi >= 1.0:
-            if worst is None or not psi < worst[0]:
-                worst = (psi, s)
-    if worst is not None and isinstance(sw, SigmaSwitch):
-        psi, s = worst
-        where = ", ".join(f"{n} = {v:.4g}" for n, v in zip(ph.spec.sigma.names, s))
-        report.errors.append(
-            Problem(
-                f"phase '{nxt.name}' starts outside its tube when the switch of phase '{ph.name}' fires at {where} "
-                f"(psi = {psi:.4g} >= 1): the switch fires as soon as {sw.name} is "
-                f"{'above' if sw.above is not None else 'below'} {sw.above if sw.above is not None else sw.below}, "
-                f"not at the goal; write phase '{nxt.name}' from anchor_p / anchor_Q (the pose at the switch), or "
-                "move the threshold to where the phase was written for",
-                model.source.locate(("phases", index + 1, "sigma", "initial")),
-            )
+        if (not math.isfinite(psi) or psi >= 1.0) and (worst is None or not psi < worst[0]):
+            worst = (psi, where)
+    if worst is None or sw is None:
+        return
+    psi, where = worst
+    if isinstance(sw, SigmaSwitch):
+        why = (
+            f"the switch fires as soon as {sw.name} is {'above' if sw.above is not None else 'below'} "
+            f"{sw.above if sw.above is not None else sw.below}, not at the goal"
         )
+    else:
+        why = f"the switch fires wherever the tool presses '{sw.object}' with {sw.force_N:g} N, not only at the goal"
+    report.errors.append(
+        Problem(
+            f"phase '{nxt.name}' starts outside its tube when the switch of phase '{ph.name}' fires at {where} "
+            f"(psi = {psi:.4g} >= 1): {why}; write phase '{nxt.name}' from anchor_p / anchor_Q (the pose at the "
+            "switch), or move the switch to where the phase was written for",
+            model.source.locate(("phases", index + 1, "sigma", "initial")),
+        )
+    )
+
+
+def _switch_poses(model: TaskModel, ph: PhaseModel, anchor: np.ndarray) -> list[tuple[np.ndarray, str]]:
+    """Poses ``[p; Q]`` where the switch of ``ph`` can fire, each with where it is (for the message).
+
+    A sigma switch: the desired poses of :func:`switch_sigmas`. A contact switch: along the operator's
+    path, the tool within ``rm`` of the task, pressed into the object along its inward direction as far
+    as gives the switch's force (the object's own wrench at rest).
+    """
+    sw = ph.spec.switch
+    out: list[tuple[np.ndarray, str]] = []
+    if isinstance(sw, SigmaSwitch):
+        for s in switch_sigmas(ph):
+            d = ph.desired(s, anchor)
+            where = ", ".join(f"{n} = {v:.4g}" for n, v in zip(ph.spec.sigma.names, s))
+            out.append((np.concatenate((d.p, d.Q / np.linalg.norm(d.Q))), where))
+    elif isinstance(sw, ContactSwitch):
+        objects = {o.name: o for o in objects_from_spec(model.spec.environment)}
+        obj = objects.get(sw.object)
+        path = plan_path(ph, samples=60)
+        if obj is None or path is None:
+            return out
+        for s in path:
+            d = ph.desired(s, anchor)
+            Q = d.Q / np.linalg.norm(d.Q)
+            u = obj.inward(d.p)
+            for t in np.linspace(-ph.rm, ph.rm, 21) if u is not None else (0.0,):
+                p = d.p + t * u if u is not None else d.p
+                if float(np.linalg.norm(obj.wrench(Pose(p, Q), np.zeros(6))[:3])) >= sw.force_N:
+                    where = ", ".join(f"{n} = {v:.4g}" for n, v in zip(ph.spec.sigma.names, s))
+                    out.append(
+                        (
+                            np.concatenate((p, Q)),
+                            f"{where} (the tool {t * 1e3:+.1f} mm off the task along the inward normal of '{sw.object}')",
+                        )
+                    )
+                    break
+    return out
 
 
 def check_switches(model: TaskModel, report: TaskReport) -> None:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import os
+import sys
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
@@ -37,8 +38,22 @@ app = typer.Typer(
     add_completion=False,
     pretty_exceptions_enable=False,
 )
-console = Console()
-err_console = Console(stderr=True)
+
+
+def _piped_width(stream: Any) -> int | None:
+    """The console width for output that goes to a file or a pipe: $COLUMNS, else 160 (rich's default of 80
+    cut the wider tables, e.g. gac compare with three controllers); None on a terminal (its own width)."""
+    try:
+        if stream.isatty():
+            return None
+    except (AttributeError, ValueError):
+        pass
+    columns = os.environ.get("COLUMNS", "")
+    return int(columns) if columns.isdigit() and int(columns) > 0 else 160
+
+
+console = Console(width=_piped_width(sys.stdout))
+err_console = Console(stderr=True, width=_piped_width(sys.stderr))
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
 

@@ -37,6 +37,11 @@ class EnvironmentObject(ABC):
         objects' wrenches every step.
         """
 
+    def inward(self, point: Array) -> Array | None:
+        """The unit direction from ``point`` into the object (the way a tool presses into it), world frame;
+        None when the object does not say (an object that defines only :meth:`wrench`)."""
+        return None
+
 
 class Sphere(EnvironmentObject):
     """A stiff sphere the tool point must stay outside of (VI.A, stiffness KS).
@@ -65,6 +70,11 @@ class Sphere(EnvironmentObject):
             return np.zeros(6)
         k = self.stiffness * (self.radius - dist) / dist
         return np.array((k * dx, k * dy, k * dz, 0.0, 0.0, 0.0))
+
+    def inward(self, point: Array) -> Array:
+        d = self.center - np.asarray(point, float)
+        n = float(np.linalg.norm(d))
+        return d / n if n > 1e-12 else np.array([0.0, 0.0, -1.0])
 
     def __repr__(self) -> str:
         return f"Sphere({self.name!r}, c={self.center.tolist()}, r={self.radius}, KS={self.stiffness})"
@@ -100,6 +110,9 @@ class Plane(EnvironmentObject):
             if fn > 0.0:
                 w[:3] = fn * self.normal
         return w
+
+    def inward(self, point: Array) -> Array:
+        return -self.normal
 
     def __repr__(self) -> str:
         return f"Plane({self.name!r}, p={self.point.tolist()}, n={self.normal.tolist()}, k={self.stiffness})"
