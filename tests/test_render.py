@@ -281,3 +281,48 @@ def test_gac_validate_show_writes_the_picture(tmp_path, monkeypatch):
     assert res.exit_code == 0, res.output
     assert "image: gac_out/show/cutting.png" in res.output.replace(os.sep, "/")
     assert (tmp_path / "gac_out" / "show" / "cutting.png").stat().st_size > 10_000
+
+
+def _short_second_phase(tmp_path):
+    """Cutting split at s = 0.1249 with a second phase of 3 cm (s 0.125 to 0.15), written for the first's goal."""
+    from helpers import ROOT
+
+    from gac_cli.task import load_task
+
+    text = (ROOT / "task_library" / "cutting.yaml").read_text()
+    head, rest = text.split("phases:\n")
+    body, sim = rest.split("simulation:\n")
+    first = body.replace("  - name: cut", "  - name: approach").replace(
+        "    operator: {goal: [0.125]}",
+        "    operator: {goal: [0.125]}\n    switch: {when: sigma, name: s, above: 0.1249}",
+    )
+    second = (
+        body.replace("  - name: cut", "  - name: insert")
+        .replace("lower: [0.0]", "lower: [0.125]")
+        .replace("upper: [0.125]", "upper: [0.15]")
+        .replace("initial: [0.0]", "initial: [0.125]")
+        .replace("operator: {goal: [0.125]}", "operator: {goal: [0.15]}")
+    )
+    path = tmp_path / "short.yaml"
+    path.write_text(head.replace("name: cutting", "name: short") + "phases:\n" + first + second + "simulation:\n" + sim)
+    return load_task(path)
+
+
+def test_a_short_phase_fills_the_close_view_and_the_others_are_grey(tmp_path):
+    """gac show --phase on a 3 cm phase: in the close view its curve spans more than 15 % of the picture, its
+    frames the rest (it spanned 6 %: the view stayed 45 cm away, behind a 5 cm margin); the other phase is
+    drawn grey and faint."""
+    task = _short_second_phase(tmp_path)
+    w, h = 320, 240
+    pic = render_task(task, "insert", views=3, size=(w, h))
+    cam = pic.cameras[2]  # top-oblique, a close view
+    scene = task_scene(task, max_size=(w, h))
+    curve = next(g for g in scene.geometry if g.index == 1).curve
+    uv = project(curve, cam, w, h, float(scene.model.vis.global_.fovy))
+    span = float(np.max(np.ptp(uv, axis=0)) / w)
+    assert span > 0.15, span
+    scene.emphasise(1)
+    faint = scene.geom_ids("0")
+    assert faint and np.allclose(scene.model.geom_rgba[faint, :3], scene.style.inactive_rgb)
+    assert np.all(scene.model.geom_rgba[faint, 3] <= scene.style.inactive_alpha * scene.rgba[faint, 3] + 1e-12)
+    assert any(line.startswith("approach (faint, grey)") and "coloured" not in line for line in pic.legend)

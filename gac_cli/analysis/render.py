@@ -82,7 +82,7 @@ VIEWS = (
 
 
 #: the nearest a camera comes to what it frames, m (wide views, close views)
-MIN_DISTANCE_M = {False: 1.2, True: 0.45}
+MIN_DISTANCE_M = {False: 1.2, True: 0.12}
 #: opacity of the arm and of the tool in the close views (they would hide the task)
 CLOSE_ROBOT_ALPHA = 0.25
 CLOSE_TOOL_ALPHA = 0.6
@@ -245,8 +245,10 @@ def _robot_points(scene: TaskScene) -> Array:
 def _task_points(scene: TaskScene, phase: int | None, curves: bool = False) -> Array:
     """Points a view must show of the task: the plans, anchors and frames (and the 1-D curves), the tool point.
 
-    ``phase`` limits them to one phase (None: all). A margin of 5 cm around
-    their centre keeps small tasks from filling the whole view.
+    ``phase`` limits them to one phase (None: all). A margin around their
+    centre keeps small tasks from filling the whole view: 5 cm for the whole
+    task, for one phase a quarter of its own size (at least 1 cm), so that a
+    3 cm phase is seen up close.
     """
     # the tool at q0 is where the first phase starts; a later phase starts at its own anchor
     parts = [scene.data.site_xpos[scene.tool_site][None, :]] if phase in (None, 0) else []
@@ -262,7 +264,8 @@ def _task_points(scene: TaskScene, phase: int | None, curves: bool = False) -> A
             parts.append(g.curve)
     pts = np.vstack([p for p in parts if len(p)])
     c = pts.mean(axis=0)
-    return np.vstack((pts, c + 0.05 * np.eye(3), c - 0.05 * np.eye(3)))
+    margin = 0.05 if phase is None else max(0.01, min(0.05, 0.25 * float(np.max(np.ptp(pts, axis=0)))))
+    return np.vstack((pts, c + margin * np.eye(3), c - margin * np.eye(3)))
 
 
 def _sphere_points(scene: TaskScene) -> list[Array]:
@@ -306,8 +309,10 @@ def legend_lines(task: TaskModel, scene: TaskScene, phase: int | None) -> list[s
         }[g.kind]
         if g.clipped:
             what += f" (drawn within {g.clipped * 100:.0f} cm of the plan; its sigma box reaches further)"
-        if g not in shown:
-            lines.append(f"{ph.name} (faint): {what}")
+        if g not in shown:  # drawn grey and faint (scene.emphasise): no colour words
+            faint = what.replace(" (yellow)", "").replace(" (blue box faces)", "")
+            faint = faint.replace(f" coloured by {g.sigma_name}", "")
+            lines.append(f"{ph.name} (faint, grey): {faint}")
             continue
         ori = (
             "orientation free: the position set alone"

@@ -80,7 +80,8 @@ class SceneStyle:
     line_radius: float = 0.0015  #: of the curve's centre line, the plan and the frames' axes
     sphere_rgba: tuple[float, float, float, float] = (0.80, 0.76, 0.68, 1.0)
     plane_rgba: tuple[float, float, float, float] = (0.55, 0.62, 0.72, 0.3)
-    inactive_alpha: float = 0.6  #: alpha factor of the phases not shown in full
+    inactive_alpha: float = 0.25  #: alpha factor of the phases not shown in full
+    inactive_rgb: tuple[float, float, float] = (0.7, 0.7, 0.7)  #: their colour: grey, so they read as context
     frames: bool = True  #: draw the desired tool frames and cones along the plans
     floor: bool = True
     sky: bool = True
@@ -116,8 +117,8 @@ class TaskScene:
     ) -> None:
         """Draw phase ``phase`` in full, the others' sets faintly (None: all in full); ``hidden`` phases not at all.
 
-        A faint phase keeps its tube, surface and fixed axis (at ``inactive_alpha``
-        of their opacity) and drops its frames, cones and plan. ``robot_alpha``
+        A faint phase keeps its tube, surface and fixed axis, grey (``inactive_rgb``) at ``inactive_alpha``
+        of their opacity, and drops its frames, cones and plan. ``robot_alpha``
         and ``tool_alpha`` scale the opacity of the arm's links and of the tool,
         for views they would block.
         """
@@ -129,7 +130,9 @@ class TaskScene:
             if g.index in hide:
                 rgba[self.groups.get(key, []), 3] = 0.0
             elif phase is not None and g.index != phase:
-                rgba[self.geom_ids(key), 3] *= self.style.inactive_alpha
+                ids = self.geom_ids(key)
+                rgba[ids, :3] = self.style.inactive_rgb
+                rgba[ids, 3] *= self.style.inactive_alpha
                 rgba[[i for p in ("frame", "cone", "plan") for i in self.geom_ids(key, p)], 3] = 0.0
         rgba[self.groups["robot"], 3] *= robot_alpha
         rgba[self.groups.get("tool", []), 3] *= tool_alpha
