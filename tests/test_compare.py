@@ -32,14 +32,15 @@ def test_results_do_not_depend_on_jobs(comparisons):
 
 def test_tests_are_paired_t_tests_on_the_records(comparisons):
     comp, _ = comparisons
-    assert [t.metric for t in comp.tests] == ["mean_position_error_m", "mean_angle_error_rad", "energy_J", "duration_s"]
+    metrics = ["mean_position_error_m", "mean_angle_error_rad", "energy_J", "duration_s"]
+    # a metric that is one constant under both controllers (every run hit the 2 s limit: T_f) is not tested
+    constant = [m for m in metrics if len({*comp.values(m, "gac"), *comp.values(m, "gc")}) == 1]
+    assert [t.metric for t in comp.tests] == [m for m in metrics if m not in constant]
+    assert comp.untested == constant
     for t in comp.tests:
         a = comp.values(t.metric, "gac")
         b = comp.values(t.metric, "gc")
         d = a - b
-        if np.all(d == 0):  # e.g. every run hit the 2 s limit: T_f identical
-            assert (t.t_stat, t.p_value, t.effect_size, t.result) == (0.0, 1.0, 0.0, "-")
-            continue
         t_hand = d.mean() / (d.std(ddof=1) / np.sqrt(len(d)))
         assert t.t_stat == pytest.approx(t_hand, rel=1e-10)
         assert t.dof == 2

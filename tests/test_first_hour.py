@@ -74,3 +74,28 @@ def test_piped_tables_are_not_cut_at_80_columns():
     )
     assert p.returncode == 0, p.stderr
     assert "margin deg" in p.stdout and "ambig" in p.stdout and "…" not in p.stdout
+
+
+def test_round_off_and_constant_metrics_are_not_t_tested():
+    import numpy as np
+
+    from gac_cli.app.sweep import degenerate
+
+    assert degenerate(np.array([1.2e-16, 1.1e-16, 1.3e-16]), np.array([1.2e-16, 1.0e-16, 1.2e-16]))  # free theta_e
+    assert degenerate(np.full(4, 0.5), np.full(4, 0.5))  # T_f at the time limit under both
+    assert not degenerate(np.full(4, 0.5), np.full(4, 0.7))  # a constant difference is a (degenerate) result
+    assert not degenerate(np.array([1e-3, 2e-3]), np.array([1e-3, 1e-3]))
+
+
+def test_compare_reports_what_it_did_not_test(tmp_path):
+    import json
+
+    from helpers import run_gac
+
+    r = run_gac("compare", "gac", "dc", "--subjects", "2", "--duration", "0.3", "--json", "--out", str(tmp_path))
+    assert r.code == 0, r.stderr
+    data = json.loads(r.stdout)
+    assert "duration_s" in data["untested_metrics"]  # T_f is the 0.3 s limit under both controllers
+    assert all(m["metric"] != "duration_s" for m in data["metrics"])
+    assert all(m["pair"] == ["gac", "dc"] for m in data["metrics"])
+    assert data["other_statuses"] == {"gac": {"time limit": 2}, "dc": {"time limit": 2}}

@@ -111,6 +111,8 @@ class Comparison:
     metrics: list[str]
     wall_time_s: float = 0.0
     operator: str = DEFAULT_OPERATOR  #: the operator model the subjects were simulated with
+    #: metrics with nothing to test (round-off or one constant under every controller, or fewer than two pairs)
+    untested: list[str] = field(default_factory=list)
 
     def completed(self) -> dict[str, int]:
         """Number of subjects who completed, per controller."""
@@ -170,10 +172,11 @@ class Comparison:
                     "p_value": t.p_value,
                     "effect_size": t.effect_size,
                     "result": t.result,
-                    "pair": [self.controllers[0], c],
+                    "pair": [self.controllers[0], self.other(t)],
                 }
-                for t, c in zip(self.tests, self._pairs())
+                for t in self.tests
             ],
+            "untested_metrics": self.untested,
             "runs": [
                 {
                     "subject": r.subject,
@@ -187,8 +190,10 @@ class Comparison:
             "wall_time_s": self.wall_time_s,
         }
 
-    def _pairs(self) -> list[str]:
-        return [c for c in self.controllers[1:] for _ in self.metrics]
+    def other(self, test: PairedTest) -> str:
+        """The controller ``test`` compares the first one with (the second controller when the test does not say)."""
+        fallback = self.controllers[1] if len(self.controllers) > 1 else self.controllers[0]
+        return next((c for c in test.means if c != self.controllers[0]), fallback)
 
 
 def comparison_study(
@@ -262,9 +267,11 @@ def run_comparison(
     order = {c: i for i, c in enumerate(controllers)}
     rows.sort(key=lambda r: (r["subject"], order[r["controller"]]))
     metrics = ALL_METRICS if all_metrics else EXPERIMENT_METRICS.get(task_name, DEFAULT_METRICS)
-    tests = [t for _, _, t, _ in paired_tests(rows, 0, list(controllers), metrics) if t is not None]
+    found = paired_tests(rows, 0, list(controllers), metrics)
+    tests = [t for _, _, t, _ in found if t is not None]
+    untested = sorted({m for _, m, t, n in found if t is None})
     comp = Comparison(task_name, list(controllers), subjects, seed, [_record(r) for r in rows], tests, list(metrics),
-                      operator=operator)  # fmt: skip
+                      operator=operator, untested=untested)  # fmt: skip
     comp.wall_time_s = time.perf_counter() - t0
     return comp
 
@@ -283,8 +290,10 @@ def robustness(comparisons: Sequence[Comparison]) -> list[dict[str, Any]]:
     if not comparisons:
         return []
     out = []
-    for k, test in enumerate(comparisons[0].tests):
-        results = {c.operator: c.tests[k].result for c in comparisons}
+    keyed = [{(t.metric, c.other(t)): t for t in c.tests} for c in comparisons]
+    for test in comparisons[0].tests:
+        key = (test.metric, comparisons[0].other(test))
+        results = {c.operator: k[key].result if key in k else "-" for c, k in zip(comparisons, keyed)}
         significant = [r for r in results.values() if r != "-"]
         counts = {r: significant.count(r) for r in significant}
         top = [r for r, n in counts.items() if n == max(counts.values())]
@@ -298,7 +307,7 @@ def robustness(comparisons: Sequence[Comparison]) -> list[dict[str, Any]]:
         out.append(
             {
                 "metric": test.metric,
-                "pair": [comparisons[0].controllers[0], comparisons[0]._pairs()[k]],
+                "pair": [comparisons[0].controllers[0], key[1]],
                 "results": results,
                 "result": best,
                 "holds": holds,

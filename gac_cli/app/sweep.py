@@ -263,9 +263,21 @@ def paired_tests(
     for other in others:
         for metric in metrics:
             a, b = _pairs(rows, cell, first, other, metric)
-            t = paired_test(metric, UNITS[metric], first, a, other, b, alpha=ALPHA) if len(a) >= 2 else None
+            testable = len(a) >= 2 and not degenerate(a, b)
+            t = paired_test(metric, UNITS[metric], first, a, other, b, alpha=ALPHA) if testable else None
             out.append((other, metric, t, len(a)))
     return out
+
+
+#: values below this magnitude (in the metrics' SI units: m, rad, J, s) are round-off, not a measurement
+ROUND_OFF = 1e-12
+
+
+def degenerate(a: np.ndarray, b: np.ndarray) -> bool:
+    """Nothing to test: every value is round-off (a free orientation's theta_e, 1e-16 under both controllers),
+    or both samples are one and the same constant. The test is then left out (``None``), not reported."""
+    both = np.concatenate((a, b))
+    return bool(np.all(np.abs(both) <= ROUND_OFF) or np.all(both == both[0]))
 
 
 def cell_tests(study: Study, rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:

@@ -216,6 +216,11 @@ def print_comparison(comp: Any, task_name: str, data: dict[str, Any], out: Path)
             *[f"{tst.means.get(c, float('nan')):.4g}" for c in names],
         )
     console.print(t)
+    if comp.untested:
+        console.print(
+            escape("not tested (round-off or one constant under every controller): " + ", ".join(comp.untested)),
+            highlight=False,
+        )
     done, gave_up = comp.completed(), comp.abandoned()
     console.print("completed: " + ", ".join(f"{c.upper()} {done[c]}/{comp.subjects}" for c in names), highlight=False)
     console.print(
