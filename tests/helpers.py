@@ -104,3 +104,28 @@ def tube_pose(
     if flip is None:
         flip = bool(rng.uniform() < 0.5)
     return Pose(p, -q if flip else q)
+
+
+def two_phase_cut(tmp_path: Path, threshold: float, end: float = 0.2, name: str = "two_phase") -> Path:
+    """The library's cutting arc split in two phases: ``approach`` (s in [0, 0.125], switching as soon as s is
+    above ``threshold``) and ``insert`` (s in [0.125, ``end``]) written from the task's constants for the first
+    phase's goal, not from ``anchor_p``: it starts on its task only if the switch fires at s = 0.125."""
+    text = (ROOT / "task_library" / "cutting.yaml").read_text()
+    head, rest = text.split("phases:\n")
+    body, sim = rest.split("simulation:\n")
+    first = body.replace("  - name: cut", "  - name: approach").replace(
+        "    operator: {goal: [0.125]}",
+        f"    operator: {{goal: [0.125]}}\n    switch: {{when: sigma, name: s, above: {threshold}}}",
+    )
+    second = (
+        body.replace("  - name: cut", "  - name: insert")
+        .replace("lower: [0.0]", "lower: [0.125]")
+        .replace("upper: [0.125]", f"upper: [{end}]")
+        .replace("initial: [0.0]", "initial: [0.125]")
+        .replace("operator: {goal: [0.125]}", f"operator: {{goal: [{end}]}}")
+    )
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(
+        head.replace("name: cutting", f"name: {name}") + "phases:\n" + first + second + "simulation:\n" + sim
+    )
+    return path

@@ -284,28 +284,12 @@ def test_gac_validate_show_writes_the_picture(tmp_path, monkeypatch):
 
 
 def _short_second_phase(tmp_path):
-    """Cutting split at s = 0.1249 with a second phase of 3 cm (s 0.125 to 0.15), written for the first's goal."""
-    from helpers import ROOT
+    """Cutting split at s = 0.1249 with a second phase of 3 cm (s 0.125 to 0.15)."""
+    from helpers import two_phase_cut
 
     from gac_cli.task import load_task
 
-    text = (ROOT / "task_library" / "cutting.yaml").read_text()
-    head, rest = text.split("phases:\n")
-    body, sim = rest.split("simulation:\n")
-    first = body.replace("  - name: cut", "  - name: approach").replace(
-        "    operator: {goal: [0.125]}",
-        "    operator: {goal: [0.125]}\n    switch: {when: sigma, name: s, above: 0.1249}",
-    )
-    second = (
-        body.replace("  - name: cut", "  - name: insert")
-        .replace("lower: [0.0]", "lower: [0.125]")
-        .replace("upper: [0.125]", "upper: [0.15]")
-        .replace("initial: [0.0]", "initial: [0.125]")
-        .replace("operator: {goal: [0.125]}", "operator: {goal: [0.15]}")
-    )
-    path = tmp_path / "short.yaml"
-    path.write_text(head.replace("name: cutting", "name: short") + "phases:\n" + first + second + "simulation:\n" + sim)
-    return load_task(path)
+    return load_task(two_phase_cut(tmp_path, 0.1249, end=0.15, name="short"))
 
 
 def test_a_short_phase_fills_the_close_view_and_the_others_are_grey(tmp_path):

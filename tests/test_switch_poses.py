@@ -10,32 +10,14 @@ import json
 
 import numpy as np
 import pytest
-from helpers import ROOT, run_gac
+from helpers import ROOT, run_gac, two_phase_cut
 
 from gac_cli.app.validate import switch_sigmas, validate_file
 from gac_cli.task import load_task
 
 
 def _two_phase(tmp_path, threshold: float):
-    text = (ROOT / "task_library" / "cutting.yaml").read_text()
-    head, rest = text.split("phases:\n")
-    body, sim = rest.split("simulation:\n")
-    first = body.replace("  - name: cut", "  - name: approach").replace(
-        "    operator: {goal: [0.125]}",
-        f"    operator: {{goal: [0.125]}}\n    switch: {{when: sigma, name: s, above: {threshold}}}",
-    )
-    second = (
-        body.replace("  - name: cut", "  - name: insert")
-        .replace("lower: [0.0]", "lower: [0.125]")
-        .replace("upper: [0.125]", "upper: [0.2]")
-        .replace("initial: [0.0]", "initial: [0.125]")
-        .replace("operator: {goal: [0.125]}", "operator: {goal: [0.2]}")
-    )
-    path = tmp_path / "two_phase.yaml"
-    path.write_text(
-        head.replace("name: cutting", "name: two_phase") + "phases:\n" + first + second + "simulation:\n" + sim
-    )
-    return path
+    return two_phase_cut(tmp_path, threshold)
 
 
 def test_switch_sigmas_are_past_the_threshold_within_a_window(tmp_path):
