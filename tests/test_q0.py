@@ -149,3 +149,26 @@ def test_find_start_reaches_the_start_pose() -> None:
     fk = robot.fk(found.q)
     assert np.linalg.norm(fk.p - x0.p) < 1e-5 and qt.angle_between(fk.Q, x0.Q) < 1e-4
     assert found.min_margin_rad == pytest.approx(float(np.min(robot.joint_margin(found.q))), abs=1e-12)
+
+
+def test_a_tie_in_margin_is_broken_by_coverage() -> None:
+    """Among starts within tie_rad of the best margin, the one that covers most of the task wins; a coverage that
+    is the same everywhere changes nothing, and a start outside the tie is never taken for its coverage."""
+    robot = RobotModel.load("lwr4", Pose(np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0])))
+    x0 = robot.fk(np.radians([10, 30, -20, 70, 15, -40, 5]))
+    segs = [PathSegment([x0])]
+    plain = find_start(robot, x0, segs, n_random=12, seed=3)
+    same = find_start(robot, x0, segs, n_random=12, seed=3, coverage=lambda q: 0.5)
+    assert np.array_equal(plain.q, same.q)
+    # penalise the plain winner: another start within a generous tie is taken, and its margin is within the tie
+    other = find_start(
+        robot, x0, segs, n_random=12, seed=3, tie_rad=math.radians(90.0),
+        coverage=lambda q: 0.0 if np.allclose(q, plain.q) else 1.0,
+    )  # fmt: skip
+    assert not np.allclose(other.q, plain.q)
+    assert other.min_margin_rad >= plain.min_margin_rad - math.radians(90.0)
+    # with no tie at all, coverage cannot move the choice
+    none = find_start(
+        robot, x0, segs, n_random=12, seed=3, tie_rad=0.0, coverage=lambda q: 0.0 if np.allclose(q, plain.q) else 1.0
+    )
+    assert np.array_equal(none.q, plain.q)

@@ -7,7 +7,10 @@ finds such a q0 with :func:`gac_cli.robot.start.find_start`: multi-start
 inverse kinematics to x0 = xd(sigma0), each candidate scored by the smallest
 joint-limit margin met along every phase's plan, exactly as ``gac validate``
 follows it (:func:`gac_cli.app.validate.plan_targets`), then the best ones
-moved along the arm's self-motion. The result is printed as a line to paste
+moved along the arm's self-motion; among those within 2 deg of the best
+margin, the one from which IK reaches most of the phases' sigma boxes wins
+(:func:`box_coverage`: a margin tie once picked a posture that reached 79 %
+of a wiping box where another reached all of it). The result is printed as a line to paste
 into the file, rounded to 1e-4 deg (FK moves by at most ~2 um).
 
 The task may be unfinished: a missing or placeholder ``q0_deg`` is allowed
@@ -17,6 +20,7 @@ The task may be unfinished: a missing or placeholder ``q0_deg`` is allowed
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -24,13 +28,14 @@ from typing import Any
 import numpy as np
 
 from gac_cli import quaternion as qt
-from gac_cli.app.validate import PSI0_WARN, plan_targets
+from gac_cli.app.validate import PSI0_WARN, plan_targets, sample_box
 from gac_cli.errors import Location, Problem, TaskFileError
 from gac_cli.pose import Pose
 from gac_cli.robot.ik import solve_ik
 from gac_cli.robot.model import RobotModel
 from gac_cli.robot.start import find_start, follow_path
 from gac_cli.task.model import TaskModel, build_task
+from gac_cli.task.plan import phase_anchors
 from gac_cli.taskfile.library import resolve_task
 from gac_cli.taskfile.loader import parse_yaml, validate_task_data
 from gac_cli.taskfile.reading import FileReadError, read_text
@@ -111,6 +116,23 @@ def load_for_q0(path: str | Path) -> tuple[TaskModel, list[float] | None]:
     return build_task(spec, smap), None if missing else list(spec.robot.q0_deg)
 
 
+def box_coverage(model: TaskModel, robot: RobotModel, x0: Pose, samples: int = 24) -> Callable[[np.ndarray], float]:
+    """The share of the phases' sigma boxes (corners, centre, random points; ``gac validate``'s
+    ``box_reachable_fraction``) that IK reaches from a start configuration: what breaks a tie in margin."""
+    anchors = phase_anchors(model, np.concatenate((x0.p, x0.Q)))
+    targets = []
+    for ph, anchor in zip(model.phases, anchors):
+        for sig in sample_box(ph.lower, ph.upper, samples, seed=1):
+            d = ph.desired(sig, anchor)
+            targets.append(Pose(d.p, d.Q / np.linalg.norm(d.Q)))
+
+    def share(q: np.ndarray) -> float:
+        hits = sum(solve_ik(robot, t, q, max_iterations=100).success for t in targets)
+        return hits / len(targets) if targets else 1.0
+
+    return share
+
+
 def suggest_q0(arg: str, *, n_random: int = 32, seed: int = 0) -> Q0Suggestion:
     """Search a q0 for the library task or task file ``arg`` (module docstring); raises TaskFileError or GacError."""
     path = resolve_task(arg)
@@ -130,7 +152,9 @@ def suggest_q0(arg: str, *, n_random: int = 32, seed: int = 0) -> Q0Suggestion:
     x0 = Pose(np.asarray(d0.p, float), qt.qnormalize(d0.Q))
     segments = plan_targets(model, x0)
     seeds = [own_rad] if own_rad is not None else []
-    search = find_start(robot, x0, segments, seeds=seeds, n_random=n_random, seed=seed)
+    search = find_start(
+        robot, x0, segments, seeds=seeds, n_random=n_random, seed=seed, coverage=box_coverage(model, robot, x0)
+    )
     polished = solve_ik(robot, x0, search.q, position_tol=1e-8, angle_tol=1e-7)  # then only the rounding is left
     q_best = polished.q if polished.success else search.q
     q_deg = [round(float(v), DECIMALS) for v in np.degrees(q_best)]

@@ -27,7 +27,7 @@ the whole path; it is a local search from many starts, not a global optimum.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import NamedTuple
 
 import numpy as np
@@ -100,6 +100,8 @@ def find_start(
     seed: int = 0,
     refine: int = 3,
     min_gain_rad: float = math.radians(0.5),
+    coverage: Callable[[Array], float] | None = None,
+    tie_rad: float = math.radians(2.0),
 ) -> StartSearch:
     """The start configuration at ``start`` whose path keeps the largest smallest joint margin (module docstring).
 
@@ -113,6 +115,10 @@ def find_start(
         refine: how many of the best candidates are moved along their self-motion.
         min_gain_rad: a given seed's start is kept unless another start gains more margin than this
             (the file's q0 is not replaced by a different arm posture for a hundredth of a degree).
+        coverage: how much of the task a start configuration reaches (0 to 1, e.g. the share of the
+            sigma box reachable from it); among the starts whose margin is within ``tie_rad`` of the
+            best, the one that covers most is taken (a margin tie used to pick a posture that reached
+            79 % of a wiping box where another reached all of it). None: the margin alone.
     """
     rng = np.random.default_rng(seed)
     lo, hi = robot.q_lower, robot.q_upper
@@ -139,6 +145,11 @@ def find_start(
         for i, (score, q, given) in enumerate(scored)
     ]
     best_score, best_q, _ = max(found, key=lambda c: c[0])
+    if coverage is not None and best_score > -math.inf:
+        tied = [c for c in found if c[0] >= best_score - tie_rad]
+        covered = [(coverage(q), score, q) for score, q, _ in tied]
+        top = max(cov for cov, _, _ in covered)
+        best_score, best_q = max(((sc, q) for cov, sc, q in covered if cov >= top - 1e-12), key=lambda c: c[0])
     given = [c for c in found if c[2] and c[0] > -math.inf]
     if given:
         seed_score, seed_q, _ = max(given, key=lambda c: c[0])
