@@ -99,3 +99,20 @@ def test_compare_reports_what_it_did_not_test(tmp_path):
     assert all(m["metric"] != "duration_s" for m in data["metrics"])
     assert all(m["pair"] == ["gac", "dc"] for m in data["metrics"])
     assert data["other_statuses"] == {"gac": {"time limit": 2}, "dc": {"time limit": 2}}
+
+
+def test_a_parameter_sweep_prints_the_tests_of_every_cell(tmp_path):
+    """Only model-error axes have the paper's claims; a parameter axis used to print an empty table."""
+    from helpers import run_gac
+
+    study = tmp_path / "k_sweep.yaml"
+    study.write_text(
+        "name: k_sweep\ntask: cutting\ncontrollers: [gac, dc]\nsubjects: 2\nseeds: [0]\noperators: [default]\n"
+        "duration_s: 0.5\ncombine: one-at-a-time\n"
+        "axes:\n  - {name: k, kind: parameter, target: gains.k, values: [0.25, 1.0]}\n"
+    )
+    r = run_gac("sweep", str(study), "--out", str(tmp_path / "out"), "--jobs", "1")
+    assert r.code == 0, r.stderr
+    assert "do not apply" in r.stdout and "paired t-tests per cell" in r.stdout
+    for label in ("base", "k = 0.25", "k = 1.0"):
+        assert label in r.stdout, label

@@ -102,6 +102,46 @@ def sweep_cmd(
     raise typer.Exit(EXIT_FAILED if result.failed else 0)
 
 
+def print_cell_tests(data: dict[str, Any]) -> None:
+    """One row per cell and pair: the axis value it varies, then each metric's result and p (summary.json)."""
+    tests = data.get("tests", [])
+    if not tests:
+        return
+    from gac_cli.app.compare import LABELS
+
+    metrics = list(dict.fromkeys(t["metric"] for t in tests))
+    short = {
+        **{m: m.replace("_error", "").replace("mean_", "mean ").replace("max_", "max ") for m in metrics},
+        **LABELS,
+    }
+    t = Table(
+        title="paired t-tests per cell (first controller against each other one; result and p)",
+        box=box.SIMPLE_HEAD,
+        caption="untested: round-off, one constant under every controller, or fewer than two pairs",
+    )
+    for col in ("cell", "varied", "pair"):
+        t.add_column(col, no_wrap=True)
+    for m in metrics:
+        t.add_column(escape(short.get(m, m)), justify="center", no_wrap=True)
+    cells: dict[tuple[int, str], dict[str, dict[str, Any]]] = {}
+    for x in tests:
+        cells.setdefault((x["cell"], x["pair"][1]), {})[x["metric"]] = x
+    for (cell, other), by_metric in cells.items():
+        first = next(iter(by_metric.values()))
+        varied = str(first.get("varied", ""))
+        value = first.get(varied) if varied in first else None
+        label = varied if value is None else f"{varied} = {value}"
+        row = []
+        for m in metrics:
+            x = by_metric.get(m)
+            if x is None or "result" not in x:
+                row.append("untested")
+            else:
+                row.append(f"{x['result']} {x['p_value']:.2g}")
+        t.add_row(str(cell), escape(label), escape(f"{data['controllers'][0]} vs {other}"), *map(escape, row))
+    console.print(t)
+
+
 def print_claims(data: dict[str, Any]) -> None:
     """Per axis: whether errors and forces grow with the model error, and whether the first controller is better."""
     first, *others = data["controllers"]
@@ -113,7 +153,11 @@ def print_claims(data: dict[str, Any]) -> None:
         grows = "yes" if c["grows_holds"] else "no"
         better = ", ".join(f"{b['metric'].split('_')[1]} {b['holds_in']}/{b['cells']}" for b in c["first_better"])
         t.add_row(escape(c["axis"]), grows, escape(better))
-    console.print(t)
+    if data["claims"]:
+        console.print(t)
+    else:
+        console.print("no model-error axis: the paper's claims (Section VII) do not apply; the tests per cell:")
+    print_cell_tests(data)
     console.print(f"failed runs: {data['failed']}; ran now: {data['ran_now']}; wall time {data['wall_time_s']:.1f} s")
     for name, path in data["files"].items():
         console.print(f"{name}: {escape(path)}", highlight=False)
