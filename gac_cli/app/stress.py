@@ -191,6 +191,18 @@ class PushHand:
         self.tracker = NearestPoseTracker(self.task.phases[self.segments], anchor=np.concatenate((tool.p, tool.Q)))
         self.segments += 1
 
+    def _error_directions(self, tool: Pose, u: Array, a: Array) -> tuple[Array, Array]:
+        """The directions of the tool's position and orientation error from the task (those of the gradient of
+        psi), each kept as given where that error is too small to have one."""
+        assert self.tracker is not None
+        sol = self.tracker.update(tool)
+        if sol.success and sol.error is not None:
+            e = sol.error
+            ep, eo = float(np.linalg.norm(e[:3])), float(np.linalg.norm(e[3:]))
+            u = e[:3] / ep if ep > 1e-5 else u
+            a = e[3:] / eo if eo > 1e-6 else a
+        return u, a
+
     def wrench(self, t: float, tool: Pose, tool_velocity: Array) -> Array:
         """The hand's wrench [f; m] on the tool, world frame."""
         s = self.shape(t)
@@ -198,24 +210,13 @@ class PushHand:
         if s == 0.0:
             return w
         u, a = self.dirs.u, self.dirs.a
+        if (self.follow or self.gradient) and self.tracker is not None:
+            u, a = self._error_directions(tool, u, a)
         if self.follow and self.tracker is not None:
             # along the error from the task (the gradient of psi), with the sign of the tool's velocity along it:
             # a push that always does positive work on the motion away from and back to the task
-            sol = self.tracker.update(tool)
-            if sol.success and sol.error is not None:
-                e = sol.error
-                ep, eo = float(np.linalg.norm(e[:3])), float(np.linalg.norm(e[3:]))
-                u = e[:3] / ep if ep > 1e-5 else u
-                a = e[3:] / eo if eo > 1e-6 else a
             u = u if float(u @ tool_velocity[:3]) >= 0.0 else -u
             a = a if float(a @ tool_velocity[3:]) >= 0.0 else -a
-        elif self.gradient and self.tracker is not None:
-            sol = self.tracker.update(tool)
-            if sol.success and sol.error is not None:
-                e = sol.error
-                ep, eo = float(np.linalg.norm(e[:3])), float(np.linalg.norm(e[3:]))
-                u = e[:3] / ep if ep > 1e-5 else u
-                a = e[3:] / eo if eo > 1e-6 else a
         w[:3] = (s * self.force_N) * u
         w[3:] = (s * self.torque_Nm) * a
         return w

@@ -46,7 +46,7 @@ def _piped_width(stream: Any) -> int | None:
     try:
         if stream.isatty():
             return None
-    except (AttributeError, ValueError):
+    except (AttributeError, ValueError):  # a closed or replaced stream: treat it as a pipe
         pass
     columns = os.environ.get("COLUMNS", "")
     return int(columns) if columns.isdigit() and int(columns) > 0 else 160

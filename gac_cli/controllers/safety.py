@@ -332,6 +332,16 @@ class LoopSpec:
 STIFFNESS_RAY = (0.5, 0.2, 0.05)
 
 
+def _hold_coefficients(c: float) -> tuple[float, float, float, float]:
+    """``(e, ad, bd0, bd1)``: ``xdd = -c xd + u`` over one period (T = 1) exactly, ``u`` held: the velocity
+    decays by ``e = exp(-c)``, the position gains ``ad`` times the velocity, and a held unit ``u`` adds
+    ``bd0`` to the position and ``bd1`` to the velocity (the limits at ``c -> 0``: 1, 1, 1/2, 1)."""
+    if c > 1e-12:
+        e = math.exp(-c)
+        return e, (1.0 - e) / c, (c - (1.0 - e)) / (c * c), (1.0 - e) / c
+    return 1.0, 1.0, 0.5, 1.0
+
+
 def _loop_stack(a: float, bs: Array, delay: int, c: float, difference: bool = False) -> Array:
     """Closed-loop matrices ``(len(bs), n, n)`` of a unit mass with physical damping rate ``c``.
 
@@ -344,11 +354,7 @@ def _loop_stack(a: float, bs: Array, delay: int, c: float, difference: bool = Fa
     """
     if difference:
         return _difference_stack(a, bs, delay, c)
-    if c > 1e-12:
-        e = math.exp(-c)
-        ad, bd0, bd1 = (1.0 - e) / c, (c - (1.0 - e)) / (c * c), (1.0 - e) / c
-    else:
-        e, ad, bd0, bd1 = 1.0, 1.0, 0.5, 1.0
+    e, ad, bd0, bd1 = _hold_coefficients(c)
     n = 2 + delay
     F = np.zeros((len(bs), n, n))
     F[:, 0, 0], F[:, 0, 1], F[:, 1, 1] = 1.0, ad, e
@@ -368,11 +374,7 @@ def _loop_stack(a: float, bs: Array, delay: int, c: float, difference: bool = Fa
 
 def _difference_stack(a: float, bs: Array, delay: int, c: float) -> Array:
     """:func:`_loop_stack` with the velocity a backward difference: state ``[x, v, u_{k-d} .. u_{k-1}, x_{k-1}]``."""
-    if c > 1e-12:
-        e = math.exp(-c)
-        ad, bd0, bd1 = (1.0 - e) / c, (c - (1.0 - e)) / (c * c), (1.0 - e) / c
-    else:
-        e, ad, bd0, bd1 = 1.0, 1.0, 0.5, 1.0
+    e, ad, bd0, bd1 = _hold_coefficients(c)
     n = 3 + delay
     last = n - 1  # the previous sampled position
     F = np.zeros((len(bs), n, n))

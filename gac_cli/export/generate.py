@@ -533,7 +533,7 @@ def _task_argument(task: TaskModel) -> str:
         try:
             if path.resolve().parent == library_dir().resolve():
                 return task.name
-        except OSError:
+        except OSError:  # a path the system cannot resolve is not the library's: give it as it was written
             pass
         return str(path)
     return task.name
