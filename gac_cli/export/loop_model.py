@@ -31,13 +31,13 @@ import math
 import numpy as np
 
 from gac_cli.controllers.safety import LoopSpec, render_table
+from gac_cli.sim.faults import lowpass_gain
 
 
 def filter_gain(cutoff_hz: float, period_s: float) -> float:
-    """libfranka's ``lowpassFilter`` gain ``T / (T + 1 / (2 pi f_c))`` (1: no filter, at or above 1000 Hz)."""
-    if cutoff_hz >= 1000.0:
-        return 1.0
-    return period_s / (period_s + 1.0 / (2.0 * math.pi * cutoff_hz))
+    """libfranka's ``lowpassFilter`` gain ``T / (T + 1 / (2 pi f_c))`` (1: no filter, at or above 1000 Hz):
+    the simulated plant's, :func:`gac_cli.sim.faults.lowpass_gain` (the ``torque-filter`` fault)."""
+    return lowpass_gain(cutoff_hz, period_s)
 
 
 def barrier_gains(told: int, friction: float, level: int = 0) -> tuple[float, float]:

@@ -8,7 +8,7 @@ One :class:`Faults` bundle describes a run's conditions, as public options of
   tool, white torque noise and a position-dependent torque ripple of the
   drives, joint friction other than the model file's, an actuation delay
   longer than the controller was told and a jitter on it, another control
-  period;
+  period, libfranka's low-pass on the commanded torque;
 * :class:`ModelErrors`, the controller's model of the arm: its gravity and
   its inertia off by a factor;
 * sensor faults (:mod:`gac_cli.sim.sensors`): quantization with velocities
@@ -22,8 +22,9 @@ the drives' noise and ripple (the plant measures it per step, the torque
 being constant over a step), and the work of the gravity the controller does
 not compensate, ``-(U(q) - U(q0))`` with ``U = PE_true - PE_model`` (an
 unknown payload, a wrong gravity model). Nothing else is credited: the
-delay, the jitter, the sensors' faults and the inertia error act only
-through what the controller does with them.
+delay, the jitter, the torque filter (a linear causal filter on the command,
+like a delay part of the loop), the sensors' faults and the inertia error act
+only through what the controller does with them.
 """
 
 from __future__ import annotations
@@ -43,6 +44,25 @@ from gac_cli.sim.sensors import Bias, Delay, Noise, Quantization, SensorFault, S
 #: default spatial period of the ripple, rad of joint angle (a harmonic drive's ripple repeats a few times per
 #: degree of output; 0.05 rad gives 3 Hz at 1 rad/s, inside the band a 1 kHz loop renders)
 RIPPLE_PERIOD_RAD = 0.05
+
+
+#: libfranka's ``kMaxCutoffFrequency``: at this cutoff or above it does not filter the commanded torque, Hz
+LOWPASS_MAX_CUTOFF_HZ = 1000.0
+
+
+def lowpass_gain(cutoff_hz: float, period_s: float) -> float:
+    """The gain ``a`` of libfranka's ``franka::lowpassFilter``, ``y_k = a x_k + (1 - a) y_(k-1)``.
+
+    ``a = T / (T + 1 / (2 pi f_c))`` with ``T`` the period, written as
+    libfranka computes it; 1 (no filter) at or above
+    :data:`LOWPASS_MAX_CUTOFF_HZ`, as libfranka's control loop skips the
+    filter there. ``gac_cli.export.loop_model.filter_gain`` (the loop model of the libfranka glue) is this one.
+    """
+    if not cutoff_hz > 0.0:
+        raise FaultSpecError(f"fault torque-filter: the cutoff must be > 0 Hz (got {cutoff_hz!r})")
+    if cutoff_hz >= LOWPASS_MAX_CUTOFF_HZ:
+        return 1.0
+    return period_s / (period_s + (1.0 / (2.0 * math.pi * cutoff_hz)))
 
 
 class FaultSpecError(GacError, ValueError):
@@ -70,6 +90,9 @@ class PlantFaults:
     friction_scale: float = 1.0  #: the arm's viscous joint friction over the model file's
     coulomb_Nm: float = 0.0  #: dry (Coulomb) friction on every joint, Nm
     period_s: float | None = None  #: the control period, s (None: the interface's, 1 ms); the controller is told
+    #: cutoff of libfranka's first-order low-pass on the commanded torque, Hz (None or 0: no filter; at or above
+    #: :data:`LOWPASS_MAX_CUTOFF_HZ` libfranka does not filter either): see :func:`lowpass_gain`
+    torque_filter_hz: float | None = None
     seed: int = 0  #: the random streams of the noise, the jitter and the ripple's phases
 
     def __post_init__(self) -> None:
@@ -90,6 +113,14 @@ class PlantFaults:
         _finite("Coulomb friction (Nm)", self.coulomb_Nm, 0.0, 1e3)
         if self.period_s is not None:
             _finite("control period (s)", self.period_s, 1e-4, 0.02)
+        if self.torque_filter_hz is not None:
+            cutoff = _finite("torque filter cutoff (Hz)", self.torque_filter_hz, 0.0, 1e6)
+            # 0 is no filter, as None (one spelling of "off": PlantFaults() == PlantFaults(torque_filter_hz=0))
+            object.__setattr__(self, "torque_filter_hz", cutoff if cutoff > 0.0 else None)
+
+    def torque_filter_gain(self, period_s: float) -> float:
+        """The gain ``a`` of the torque low-pass at the control period ``period_s`` (1: no filter)."""
+        return 1.0 if self.torque_filter_hz is None else lowpass_gain(self.torque_filter_hz, period_s)
 
     @property
     def torque_disturbance(self) -> bool:
@@ -164,6 +195,7 @@ FAULT_NAMES: dict[str, str] = {
     "ripple": "torque ripple amplitude, Nm, optionally @period in rad of joint angle (ripple=1@0.05)",
     "friction": "viscous joint friction as a multiple of the model file's (friction=0.5)",
     "coulomb": "dry friction on every joint, Nm",
+    "torque-filter": "libfranka's low-pass on the commanded torque, cutoff in Hz (torque-filter=100; 0: none)",
     "gravity": "the controller's gravity model over the arm's (gravity=1.1: 10 % heavier)",
     "inertia": "the controller's link inertias over the arm's (inertia=0.9)",
     "bias": "measured wrench bias fx,fy,fz[,mx,my,mz], N and Nm, world frame (bias=5,0,0,0,0.5,0)",
@@ -234,6 +266,8 @@ def parse_faults(specs: Sequence[str], base: Faults | None = None, dt: float = F
             plant["friction_scale"] = _numbers(name, value, (1,))[0]
         elif name == "coulomb":
             plant["coulomb_Nm"] = _numbers(name, value, (1,))[0]
+        elif name == "torque-filter":
+            plant["torque_filter_hz"] = _numbers(name, value, (1,))[0]
         elif name == "gravity":
             model["gravity_scale"] = _numbers(name, value, (1,))[0]
         elif name == "inertia":
@@ -301,10 +335,12 @@ class TorqueDisturbance:
 
 __all__ = [
     "FAULT_NAMES",
+    "LOWPASS_MAX_CUTOFF_HZ",
     "FaultSpecError",
     "Faults",
     "ModelErrors",
     "PlantFaults",
     "TorqueDisturbance",
+    "lowpass_gain",
     "parse_faults",
 ]

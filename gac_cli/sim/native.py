@@ -7,13 +7,18 @@ torque, apply the wrenches at the tool, ``mj_step2`` + ``mj_step1``, read the
 tool state, the limit checks) with the same operations on the same doubles:
 the two plants agree bit for bit (``tests/test_plant.py``). It saves about
 4-8 us of a 1 kHz cycle (``bench/simulate.py``: the plant's line).
+``gac_plant_lowpass`` is the torque low-pass of the ``torque-filter`` fault
+(libfranka's), which the plant applies to each command before its delay
+queue, bit for bit with the Python plant's (``tests/test_plant_filter.py``).
 
 The library is compiled on first use against the headers and the library of
 the installed MuJoCo wheel (``mujoco/include``, ``libmujoco.so.*``), with the
 evaluators' compiler and flags (:mod:`gac_cli.codegen`), and cached under the
-MuJoCo version. When that cannot be done (no compiler, no headers in the
-wheel, another platform), :func:`native_plant` says why and the plant runs
-its Python step; ``GAC_PLANT_BACKEND=python`` forces that.
+MuJoCo version and a hash of the source (:func:`~gac_cli.codegen.load_c_library`:
+a changed ``plant_step.c`` is built anew). When that cannot be done (no
+compiler, no headers in the wheel, another platform), :func:`native_plant`
+says why and the plant runs its Python step; ``GAC_PLANT_BACKEND=python``
+forces that.
 """
 
 from __future__ import annotations
@@ -63,6 +68,9 @@ class _PlantStruct(ctypes.Structure):
         ("w_env", ctypes.c_double * 6),
         ("out", ctypes.c_double * (2 * MAX_NQ + 13)),
         ("excess", ctypes.c_double),
+        ("lp_a", ctypes.c_double),
+        ("lp_b", ctypes.c_double),
+        ("lp_y", _Doubles),
     ]
 
 
@@ -109,6 +117,7 @@ def _build() -> tuple[Any, str]:
     if lib.gac_plant_size() != ctypes.sizeof(_PlantStruct):
         return None, f"{info}: struct size {lib.gac_plant_size()} != the binding's {ctypes.sizeof(_PlantStruct)}"
     lib.gac_plant_step.restype = ctypes.c_int
+    lib.gac_plant_lowpass.restype = None
     return lib, ""
 
 
@@ -152,6 +161,19 @@ class NativeStep:
             slice(2 * n + 7, None),
         )
         self.run = functools.partial(lib.gac_plant_step, ctypes.byref(s))
+        self._lowpass = functools.partial(lib.gac_plant_lowpass, ctypes.byref(s))
+        self.lp_y = np.ctypeslib.as_array(s.lp_y)[:nq]
+
+    def set_lowpass(self, a: float, b: float, y: np.ndarray) -> None:
+        """The torque low-pass ``y = a x + b y_prev`` and its state ``y`` (Nm), for :meth:`lowpass`."""
+        self._struct.lp_a, self._struct.lp_b = a, b
+        self.lp_y[:] = y
+
+    def lowpass(self, tau: np.ndarray) -> np.ndarray:
+        """``tau`` through the torque low-pass (``gac_plant_lowpass``): a fresh array; the state moves on."""
+        self.tau[:] = tau
+        self._lowpass()
+        return self.tau.copy()
 
     def state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``(q, qdot, p, Q, [v; omega])`` after the last step: views of one fresh copy of :attr:`out`."""

@@ -4,7 +4,9 @@ One :meth:`Plant.step` is one 1 kHz control period ``dt``: the commanded joint
 torque (which, as on the real LWR4+, includes the gravity compensation) acts
 :attr:`Plant.delay_cycles` periods after it was commanded (the actuation
 delay of the FRI loop, :data:`FRI_DELAY_CYCLES`), clipped to
-:attr:`Plant.tau_limit` and held for ``substeps`` MuJoCo steps; the
+:attr:`Plant.tau_limit` and held for ``substeps`` MuJoCo steps (with the
+``torque-filter`` fault, each command first goes through libfranka's
+low-pass, :meth:`Plant.step`); the
 operator's wrench and the environment objects' wrenches act at the tool
 point. The plant gives back only what a real FRI loop would: q, qdot, the
 tool pose/velocity from forward kinematics, and the measured external wrench
@@ -84,7 +86,8 @@ class Plant:
     ``faults`` (:class:`~gac_cli.sim.faults.PlantFaults`) makes the arm differ
     from its model file: a payload body at the tool, other joint friction,
     noise and ripple on the acting torque (their work in
-    :attr:`disturbance_work`), a random extra delay per command (jitter).
+    :attr:`disturbance_work`), a random extra delay per command (jitter),
+    libfranka's low-pass on the commanded torque (``torque_filter_hz``).
     ``delay_cycles`` is the whole actuation delay (the run adds the faults'
     ``extra_delay_cycles`` to the delay the controller was told).
     """
@@ -120,6 +123,10 @@ class Plant:
         self._jitter_rng = np.random.default_rng([self.faults.seed, 3])
         self._pending: list[tuple[int, int, Array]] = []  # with jitter: (arrival step, sequence, torque)
         self._acting: Array = np.zeros(robot.nq)  # with jitter: the torque that acts until a newer one arrives
+        # libfranka's low-pass on the commanded torque: y = a x + b y_prev (None: no filter, gain 1)
+        gain = self.faults.torque_filter_gain(self.dt)
+        self._lowpass: tuple[float, float] | None = (gain, 1.0 - gain) if gain != 1.0 else None
+        self._lp_y: Array = np.zeros(robot.nq)  # its state: the last filtered command (Python step)
         self.model.opt.timestep = self.dt / self.substeps
         # MuJoCo then computes the kinetic energy in each step (data.energy[1]): the passivity check reads it
         self.model.opt.enableflags |= int(mujoco.mjtEnableBit.mjENBL_ENERGY)
@@ -160,6 +167,7 @@ class Plant:
         self._native, self.native_reason = self._compiled_step(native, a)  # native_reason: why Python ("" in C)
         if native and self._native is None:
             raise GacError(f"plant: the compiled step cannot be used: {self.native_reason}")
+        self._reset_lowpass(self._lp_y)
         self._sync_limits()
         self.sync_tool()
 
@@ -269,6 +277,7 @@ class Plant:
         hold = self.robot.gravity(d.qpos)
         self._queue = deque(hold.copy() for _ in range(self.delay_cycles))
         self._pending, self._acting = [], hold.copy()
+        self._reset_lowpass(hold)  # the filter too has been passing the hold (libfranka: the last tau_J_d)
         self._jitter_rng = np.random.default_rng([self.faults.seed, 3])
         if self._disturbance is not None:
             self._disturbance.reset()
@@ -293,8 +302,17 @@ class Plant:
         ``position_limit_steps`` (the largest excursion in
         ``max_position_excess_rad``). Raises
         :class:`~gac_cli.errors.NumericalError` for a non-finite torque or state.
+
+        With ``faults.torque_filter_hz`` each command first goes through
+        libfranka's low-pass (:meth:`_low_pass`), where libfranka applies it:
+        on the controller's side, before the command travels (the delay
+        queue, the jitter) and before the arm's torque limits (the clip) and
+        the drives' noise and ripple. Its state starts at the hold of
+        :meth:`reset`.
         """
         tau = self._own_copy(tau_cmd)
+        if self._lowpass is not None:
+            tau = self._low_pass(tau)
         if self._jitter:
             tau = self._arrived(tau)
         elif self.delay_cycles:  # the queue holds the plant's own copies: the one that acts now needs no other
@@ -306,6 +324,30 @@ class Plant:
         if self._native is not None:
             return self._step_native(self._native, tau, w_op)
         return self._python_step(tau, w_op)
+
+    def _low_pass(self, tau: Array) -> Array:
+        """libfranka's ``lowpassFilter`` on a command: ``y = a tau + (1 - a) y_prev`` per joint (a fresh array).
+
+        The compiled step's ``gac_plant_lowpass`` when the plant runs in C
+        (the same two products and one sum per joint: bit for bit), numpy
+        otherwise. The filter's state is its own last output (libfranka's
+        ``y_last`` is the robot's ``tau_J_d``, the last command it received:
+        the same with its one cycle of delay and no lost packets).
+        """
+        if self._native is not None:
+            return self._native.lowpass(tau)
+        assert self._lowpass is not None
+        a, b = self._lowpass
+        self._lp_y = a * tau + b * self._lp_y
+        return self._lp_y.copy()  # the plant clips what acts in place: the state stays its own
+
+    def _reset_lowpass(self, y: Array) -> None:
+        """Set the torque low-pass's state to ``y`` (Nm; nothing without the filter)."""
+        if self._lowpass is None:
+            return
+        self._lp_y = np.array(y, dtype=float)
+        if self._native is not None:
+            self._native.set_lowpass(*self._lowpass, self._lp_y)
 
     def _disturbed_step(self, tau: Array, w_op: Array) -> PlantState:
         """A step with the drives' noise and ripple on the (clipped) torque; their work goes to :attr:`disturbance_work`."""

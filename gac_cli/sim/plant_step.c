@@ -12,6 +12,10 @@
  *
  * Conventions as in plant.py: wrenches [f; m] in world coordinates acting ON
  * the robot, the moment about the tool point; the quaternion w, x, y, z.
+ *
+ * gac_plant_lowpass is the plant's torque low-pass (the torque-filter fault:
+ * libfranka's franka::lowpassFilter), which acts on each command before the
+ * delay queue (plant.py), so it is a call of its own.
  */
 #include <math.h>
 #include <mujoco/mujoco.h>
@@ -38,11 +42,23 @@ typedef struct {
   double w_env[6];                  /* in: the environment's wrench at the tool (of the state before the step) */
   double out[2 * GAC_PLANT_MAX_NQ + 13]; /* out: q, qdot (nq each), tool p (3), Q (4), [v; omega] (6) */
   double excess;                    /* out: the largest distance past a position limit, rad (<= 0: none) */
+  double lp_a, lp_b;                /* the torque low-pass: y = lp_a x + lp_b y_prev (lp_b = 1 - lp_a) */
+  double lp_y[GAC_PLANT_MAX_NQ];    /* its state: the last filtered command, Nm */
 } gac_plant;
 
 int gac_plant_version(void) { return mjVERSION_HEADER; }
 
 int gac_plant_size(void) { return (int)sizeof(gac_plant); }
+
+/* libfranka's low-pass on the commanded torque, in place on s->tau (Plant._low_pass):
+ * y_k = a x_k + (1 - a) y_(k-1), as franka::lowpassFilter computes it (gain * y + (1 - gain) * y_last) */
+void gac_plant_lowpass(gac_plant* s) {
+  int i;
+  for (i = 0; i < s->nq; ++i) {
+    s->lp_y[i] = s->lp_a * s->tau[i] + s->lp_b * s->lp_y[i];
+    s->tau[i] = s->lp_y[i];
+  }
+}
 
 int gac_plant_step(gac_plant* s) {
   const mjModel* m = s->m;
