@@ -82,7 +82,8 @@ def test_solver_failure_no_longer_stops_the_run(tmp_path, monkeypatch):
         return sol._replace(success=False, message="injected failure") if 200 < calls["n"] <= 210 else sol
 
     monkeypatch.setattr(tr.NearestPoseTracker, "update", failing)
-    res = runner.invoke(app, ["simulate", "--duration", "2", "--out", str(tmp_path), "--json"])
+    # the failure is injected into the Python controller's tracker: run that controller, not the C library
+    res = runner.invoke(app, ["simulate", "--duration", "2", "--out", str(tmp_path), "--json", "--backend", "python"])
     assert res.exit_code == 0, res.output
     data = json.loads(res.stdout)
     assert data["status"] == "completed" or data["status"] == "time limit"

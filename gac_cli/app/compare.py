@@ -92,6 +92,7 @@ class RunRecord:
     #: done in the last phase [s] (NaN: never), and why they gave up ("" if they did not)
     believed_done_s: float = float("nan")
     abandon_reason: str = ""
+    backend: str = ""  #: where its controller ran: ``c`` (the task's exported library) or ``python``
 
     @property
     def believed_done(self) -> bool:
@@ -216,8 +217,17 @@ class Comparison:
                 }
                 for r in sorted(self.records, key=lambda r: (r.subject, self.controllers.index(r.controller)))
             ],
+            "backends": self.backends(),
             "wall_time_s": self.wall_time_s,
         }
+
+    def backends(self) -> dict[str, str]:
+        """Where each controller ran: ``c``, ``python``, or ``c+python`` when its runs differ (a fallback)."""
+        out = {}
+        for c in self.controllers:
+            found = sorted({r.backend for r in self.records if r.controller == c and r.backend})
+            out[c] = "+".join(found) if found else "python"
+        return out
 
     def other(self, test: PairedTest) -> str:
         """The controller ``test`` compares the first one with (the second controller when the test does not say)."""
@@ -262,6 +272,7 @@ def _record(row: dict[str, Any]) -> RunRecord:
         float(row.get("wall_time_s", 0.0)),
         float(row.get("believed_done_s", float("nan"))),
         str(row.get("abandon_reason", "") or ""),
+        str(row.get("backend", "")),
     )
 
 
@@ -311,7 +322,7 @@ def run_comparison(
     all_metrics: bool = False,
     progress: Callable[[RunRecord], None] | None = None,
     operator: str = DEFAULT_OPERATOR,
-    backend: str = "python",
+    backend: str = "auto",
     dc_variant: str = DEFAULT_DC_VARIANT,
 ) -> Comparison:
     """Run every subject under every controller and compute the paired tests (first controller vs each other).
@@ -320,8 +331,8 @@ def run_comparison(
     through the same executor and run function, and the tests through the same
     pairing (:func:`gac_cli.app.sweep.paired_tests`). ``operator`` is the
     simulated person's model (a name of ``gac_cli.sim.human.OPERATORS``);
-    ``backend`` where the controllers run: ``python`` or ``c`` (the task's
-    exported library, docs/export.md); ``dc_variant`` the form of DC's law
+    ``backend`` where the controllers run: ``auto`` (``c`` wherever the task's
+    exported library can run it, else ``python``), ``python`` or ``c`` (docs/export.md); ``dc_variant`` the form of DC's law
     (a name of ``DC_VARIANTS``; :func:`run_comparisons` runs several at once).
     """
     return run_comparisons(task_path, task_name, controllers, subjects, seed, jobs, duration, all_metrics,
@@ -339,7 +350,7 @@ def run_comparisons(
     all_metrics: bool = False,
     progress: Callable[[RunRecord], None] | None = None,
     operators: Sequence[str] = (DEFAULT_OPERATOR,),
-    backend: str = "python",
+    backend: str = "auto",
     dc_variants: Sequence[str] = (DEFAULT_DC_VARIANT,),
 ) -> list[Comparison]:
     """:func:`run_comparison` under each of ``operators`` and ``dc_variants``: one :class:`Comparison` per operator

@@ -303,10 +303,12 @@ def search(
     seed: int = 0,
     controller: str = "gac",
     progress: Callable[[int, int, float], None] | None = None,
+    backend: str = "auto",
 ) -> SearchReport:
     """Random search then CMA-ES for the cases that go worst for ``controller`` (see the module docstring).
 
-    ``progress(done, budget, worst_score)`` is called after each run.
+    ``progress(done, budget, worst_score)`` is called after each run; ``backend`` where the controller runs
+    (:func:`~gac_cli.app.stress.run_case`).
     """
     import cma  # the search's optimiser (a dependency of gac)
 
@@ -325,7 +327,7 @@ def search(
         steady = steady_energy_ratio(task, robot, q0, case)
         requirement = requirement_for(case, torque, render, steady)
         rep = CaseReport(case, requirement, torque, render, steady)
-        rep.results.append(run_case(task, case, controller, dirs, requirement))
+        rep.results.append(run_case(task, case, controller, dirs, requirement, backend))
         value = score(rep)
         report.evaluations.append(Evaluation(group, [float(v) for v in x], rep, value))
         if progress is not None:
@@ -361,12 +363,12 @@ def search(
     return report
 
 
-def rerun(task: TaskModel, evaluation: Evaluation, controller: str) -> CaseResult:
+def rerun(task: TaskModel, evaluation: Evaluation, controller: str, backend: str = "auto") -> CaseResult:
     """The same case under another controller (the paper's law beside the safe GAC's worst cases)."""
     robot = task_robot(task)
     q0 = np.radians(task.spec.robot.q0_deg)
     dirs = worst_directions(task, robot, q0)
-    return run_case(task, evaluation.report.case, controller, dirs, evaluation.report.requirement)
+    return run_case(task, evaluation.report.case, controller, dirs, evaluation.report.requirement, backend)
 
 
 __all__ = ["FAULTS", "KINDS", "PARAMETERS", "Evaluation", "Group", "SearchReport", "candidate", "rerun", "search"]

@@ -10,7 +10,7 @@ from typing import Any
 from gac_cli.analysis.metrics import PASSIVITY_TOLERANCE_J, Metrics, compute_metrics, compute_safety, is_passive
 from gac_cli.app.output import dump_json, write_atomic
 from gac_cli.controllers.dissipative import DEFAULT_DC_VARIANT, DCParameters
-from gac_cli.export.controller import make_backend_controller
+from gac_cli.export.controller import make_backend_controller, resolve_backend
 from gac_cli.export.record import StateRecorder, write_states_csv
 from gac_cli.robot.arm import task_robot
 from gac_cli.sim.faults import Faults
@@ -49,7 +49,7 @@ def run_single(
     video: Path | None = None,
     video_size: tuple[int, int] = (640, 480),
     operator: str = DEFAULT_OPERATOR,
-    backend: str = "python",
+    backend: str = "auto",
     states_csv: bool = False,
     faults: Faults | None = None,
     dc_variant: str = DEFAULT_DC_VARIANT,
@@ -57,7 +57,9 @@ def run_single(
     """Simulate ``controller`` on ``task`` with ``subject`` as the operator model ``operator``.
 
     Writes ``out/run.npz``, ``summary.json`` (and figures); nothing is written when ``out`` is None.
-    ``backend``: ``python`` (gac_cli.controllers) or ``c`` (the task's exported library, docs/export.md);
+    ``backend``: ``auto`` (``c`` where the task's library can run it, else ``python``, said once), ``python``
+    (gac_cli.controllers, the reference) or ``c`` (the task's exported library, docs/export.md); the summary's
+    ``backend`` is the one that ran;
     ``states_csv``: also write ``out/states.csv``, what the controller read and commanded each cycle
     (the input of an exported library's ``example``). ``faults``: the loop's conditions
     (:class:`~gac_cli.sim.faults.Faults`; the controller's model errors are applied to its robot model).
@@ -75,6 +77,7 @@ def run_single(
     faults = faults if faults is not None else Faults()
     robot = faults.model.apply(task_robot(task))
     dc = DCParameters(variant=dc_variant) if controller == "dc" and dc_variant != DEFAULT_DC_VARIANT else None
+    backend = resolve_backend(backend, task, robot, dt=faults.plant.period_s, solver=solver)  # auto: c where it can
     ctrl = make_backend_controller(task, controller, backend, robot, solver=solver, dt=faults.plant.period_s, dc=dc)
     hooks: list[Any] = [recorder] if recorder is not None else []
     states = StateRecorder() if states_csv and out is not None else None

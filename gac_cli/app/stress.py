@@ -36,6 +36,7 @@ from gac_cli.analysis.metrics import PASSIVITY_TOLERANCE_J, SafetyMetrics, compu
 from gac_cli.controllers import FRI_DELAY_CYCLES, make_controller
 from gac_cli.controllers.safety import Flag
 from gac_cli.errors import GacError, UnknownNameError
+from gac_cli.export.controller import make_backend_controller, resolve_backend
 from gac_cli.nearest.tracker import NearestPoseTracker
 from gac_cli.pose import Pose
 from gac_cli.quaternion import jq, to_matrix
@@ -379,6 +380,7 @@ class CaseResult:
     recovery_s: float  #: from the end of the push to the last return inside the tube (0: never left)
     frequency_hz: float | None = None  #: the square wave's frequency (resonance cases)
     wall_time_s: float = 0.0
+    backend: str = "python"  #: where the controller ran: ``c`` (the task's exported library) or ``python``
 
     def as_dict(self) -> dict[str, Any]:
         """JSON shape (docs/cli.md)."""
@@ -389,6 +391,7 @@ class CaseResult:
             "recovery_s": self.recovery_s,
             "frequency_hz": self.frequency_hz,
             "wall_time_s": self.wall_time_s,
+            "backend": self.backend,
             **self.safety.as_dict(),
         }
 
@@ -663,18 +666,27 @@ def _simulate(
     q0: Array | None,
     duration: float,
     faults: Faults | None = None,
-) -> SimulationResult:
+    backend: str = "auto",
+) -> tuple[SimulationResult, str]:
+    """The case's run and the backend it ran on (``auto``: c where the task's library can run the case)."""
     faults = faults if faults is not None else Faults()
     robot = faults.model.apply(task_robot(task))
     dt = faults.plant.period_s if faults.plant.period_s is not None else interface_of(task).period_s
-    ctrl = make_controller(controller, robot, delay_cycles=delay, dt=dt)
-    return simulate(
+    backend = resolve_backend(backend, task, robot, dt=dt)
+    ctrl = make_backend_controller(task, controller, backend, robot, dt=dt, delay_cycles=delay)
+    res = simulate(
         task, ctrl, operator=hand, duration=duration, q0=q0, delay_cycles=delay, sensors=sensors, faults=faults
     )
+    return res, backend
 
 
-def run_case(task: TaskModel, case: StressCase, controller: str, dirs: Directions, requirement: str) -> CaseResult:
-    """One controller on one case, judged by ``requirement`` ("hold", "recover" or "report")."""
+def run_case(
+    task: TaskModel, case: StressCase, controller: str, dirs: Directions, requirement: str, backend: str = "auto"
+) -> CaseResult:
+    """One controller on one case, judged by ``requirement`` ("hold", "recover" or "report").
+
+    ``backend``: where the controller runs (``auto``: the task's exported C library wherever it can run the
+    case, e.g. not with a wrong controller model; ``c``; ``python``, the reference)."""
     t0 = time.perf_counter()
     robot = task_robot(task)
     q_init = np.radians(task.spec.robot.q0_deg)
@@ -687,7 +699,7 @@ def run_case(task: TaskModel, case: StressCase, controller: str, dirs: Direction
     )
     hand = PushHand(task, shape, own, case.force_N, case.torque_Nm, case.gradient, follow=case.profile == "follow")
     duration = max(DURATION_S, case.release_s + RECOVERY_TIME_S + 0.05)
-    res = _simulate(task, controller, hand, case.delay_cycles, case.sensors, q0, duration, case.faults)
+    res, ran_on = _simulate(task, controller, hand, case.delay_cycles, case.sensors, q0, duration, case.faults, backend)
     sm = compute_safety(res)
     log = res.log
     outside = np.flatnonzero(log.psi >= 1.0)
@@ -716,7 +728,8 @@ def run_case(task: TaskModel, case: StressCase, controller: str, dirs: Direction
         ok = complete and unflagged == 0 and sm.passivity_residual_J <= PASSIVITY_TOLERANCE_J
     else:
         ok = complete and sm.ends_inside and recovery <= RECOVERY_TIME_S
-    return CaseResult(controller, sm, res.status, "pass" if ok else "FAIL", recovery, freq, time.perf_counter() - t0)
+    wall = time.perf_counter() - t0
+    return CaseResult(controller, sm, res.status, "pass" if ok else "FAIL", recovery, freq, wall, ran_on)
 
 
 def run_stress(
@@ -726,12 +739,13 @@ def run_stress(
     progress: Callable[[str, str], None] | None = None,
     delay_cycles: int | None = None,
     faults: Faults | None = None,
+    backend: str = "auto",
 ) -> StressReport:
     """Every case under every controller (the first phase of ``task``).
 
     ``delay_cycles``: the actuation delay of every case that does not set its
     own (the ``delay*`` cases); None: the LWR4+ FRI loop's. ``faults``: added
-    to every case's own (``--fault``).
+    to every case's own (``--fault``). ``backend``: as for :func:`run_case`.
     """
     t0 = time.perf_counter()
     robot = task_robot(task)
@@ -751,7 +765,7 @@ def run_stress(
         for name in controllers:
             if progress is not None:
                 progress(case.name, name)
-            rep.results.append(run_case(task, case, name, dirs, requirement))
+            rep.results.append(run_case(task, case, name, dirs, requirement, backend))
         reports.append(rep)
     return StressReport(task.name, list(controllers), dirs, reports, time.perf_counter() - t0)
 
@@ -883,6 +897,7 @@ class PersonResult:
     safety: SafetyMetrics
     duration_s: float
     wall_time_s: float
+    backend: str = "python"  #: where the controller ran: ``c`` or ``python``
 
     @property
     def outcome(self) -> str:
@@ -906,6 +921,7 @@ class PersonResult:
             "outcome": self.outcome,
             "duration_s": self.duration_s,
             "wall_time_s": self.wall_time_s,
+            "backend": self.backend,
             **self.safety.as_dict(),
         }
 
@@ -915,9 +931,11 @@ def run_person(
     controllers: Sequence[str] = DEFAULT_CONTROLLERS,
     faults: dict[str, tuple[str, ...]] | None = None,
     progress: Callable[[str, str], None] | None = None,
+    backend: str = "auto",
 ) -> list[PersonResult]:
     """Each fault set of ``faults`` (default: none, then each of :data:`ROBUST_FAULTS` alone) under each controller,
-    the whole task guided by the default person (subject 0 of the default population, the corrective model)."""
+    the whole task guided by the default person (subject 0 of the default population, the corrective model);
+    ``backend`` as for :func:`run_case`."""
     sets = {"nominal": ()} | (ROBUST_FAULTS if faults is None else faults)
     out = []
     for name, specs in sets.items():
@@ -925,7 +943,12 @@ def run_person(
             if progress is not None:
                 progress(name, controller)
             t0 = time.perf_counter()
-            res = simulate(task, controller, faults=parse_faults(specs))
+            fs = parse_faults(specs)
+            robot = fs.model.apply(task_robot(task))
+            dt = fs.plant.period_s if fs.plant.period_s is not None else interface_of(task).period_s
+            ran_on = resolve_backend(backend, task, robot, dt=dt)
+            ctrl = make_backend_controller(task, controller, ran_on, robot, dt=dt)
+            res = simulate(task, ctrl, faults=fs)
             out.append(
                 PersonResult(
                     name,
@@ -935,6 +958,7 @@ def run_person(
                     compute_safety(res),
                     len(res.log) * res.log.dt,
                     time.perf_counter() - t0,
+                    ran_on,
                 )
             )
     return out

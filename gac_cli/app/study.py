@@ -66,7 +66,8 @@ class RunSpec:
     subject: int
     controller: str
     operator: str
-    backend: str = "python"  #: where the controller runs: python or c (the exported library, docs/export.md)
+    #: where the controller runs: auto (c where the exported library can run the cell), c or python (docs/export.md)
+    backend: str = "auto"
     #: the form of DC's law when ``controller`` is ``dc`` (``DC_VARIANTS``; ``gac compare --dc-variant``)
     dc_variant: str = DEFAULT_DC_VARIANT
 
@@ -373,11 +374,13 @@ def execute(spec: RunSpec, keep_path: bool = False) -> dict[str, Any]:
         own_dc = law == "dc" and (bool(setup.dc) or variant != DEFAULT_DC_VARIANT)
         dc = DCParameters(**setup.dc, variant=variant) if own_dc else None
         # the model's controller (for the c backend its exported library; the world's objects are its contact sensor)
-        from gac_cli.export.controller import make_backend_controller
+        from gac_cli.export.controller import make_backend_controller, resolve_backend
         from gac_cli.sim.environment import objects_from_spec
 
         contacts = {o.name: o for o in objects_from_spec(setup.world.spec.environment)}
-        ctrl: Any = make_backend_controller(setup.model, law, spec.backend, robot, contacts=contacts, dc=dc)
+        backend = resolve_backend(spec.backend, setup.model, robot)  # auto: c where the library can run the cell
+        row["backend"] = backend
+        ctrl: Any = make_backend_controller(setup.model, law, backend, robot, contacts=contacts, dc=dc)
         op_name = DEFAULT_OPERATOR if spec.operator == "default" else spec.operator
         operator = make_operator(op_name, subject, dt=interface_of(setup.world).period_s)
         model = None if setup.model is setup.world else setup.model

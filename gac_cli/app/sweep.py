@@ -43,7 +43,7 @@ import numpy as np
 
 from gac_cli.analysis.metrics import UNITS
 from gac_cli.analysis.statistics import PairedTest, paired_test
-from gac_cli.app.executors import make_executor
+from gac_cli.app.executors import LongestFirst, make_executor
 from gac_cli.app.output import dump_json, to_jsonable, write_atomic
 from gac_cli.app.study import BASE, RunSpec, Study, execute, location_of, split_target
 from gac_cli.errors import GacError
@@ -116,13 +116,14 @@ def run_sweep(
     scheduler: str | None = None,
     progress: Callable[[int, int, int], None] | None = None,
     figures: bool = True,
-    backend: str = "python",
+    backend: str = "auto",
 ) -> SweepResult:
     """Make every missing run of ``study`` into ``out``, then the table, tests, figures and summary.
 
     ``progress(done, failed, total)`` is called as runs finish (``done`` counts
     the runs found in ``out`` too). ``backend``: where the missing runs' controllers
-    run, ``python`` or ``c`` (each row says which; runs found in ``out`` are kept
+    run, ``auto`` (``c`` wherever the model's library can run the cell), ``python`` or ``c`` (each row says
+    which ran; runs found in ``out`` are kept
     whichever made them). Raises TaskFileError when ``out`` holds the results of
     another study.
     """
@@ -158,16 +159,24 @@ def execute_all(
 ) -> Iterator[tuple[RunSpec, dict[str, Any]]]:
     """Every run's ``(spec, row)`` as it finishes, on the executor of ``jobs``/``scheduler`` (:func:`make_executor`).
 
-    The one place runs are executed, for ``gac sweep`` and ``gac compare`` alike.
+    The one place runs are executed, for ``gac sweep`` and ``gac compare`` alike: longest expected first
+    (:class:`~gac_cli.app.executors.LongestFirst`; runs that differ only by subject are alike, a Python
+    controller's cost three times C's, ``bench/simulate.py``), so both cores stay busy to the end.
     """
     if not runs:
         return
     executor = make_executor(jobs, scheduler)
     fn = functools.partial(execute, keep_path=True) if keep_paths else execute
+    queue = LongestFirst(list(runs), group=_run_group, prior=lambda r: 3.0 if r.backend == "python" else 1.0)
     try:
-        yield from executor.map_unordered(fn, runs)
+        yield from executor.map_unordered(fn, queue)
     finally:
         executor.close()
+
+
+def _run_group(run: RunSpec) -> tuple[Any, ...]:
+    """What a run's wall time is predicted from: the runs of its cell, controller, person and backend."""
+    return (run.cell, run.controller, run.operator, run.backend, run.dc_variant)
 
 
 def _is_error(row: dict[str, Any]) -> bool:

@@ -166,7 +166,7 @@ def faults_or_exit(specs: list[str]) -> Any:
 FAULT_HELP = (
     "A fault of the loop, NAME=VALUE, repeatable (docs/cli.md, 'Faults'): delay=N (cycles beyond what the "
     "controller is told), jitter=N, period=S, payload=KG[@x,y,z], torque-noise=NM, ripple=NM[@RAD], friction=X, "
-    "coulomb=NM, gravity=X, inertia=X (the controller's model), bias=FX,FY,FZ[,MX,MY,MZ], quantization=RAD, "
+    "coulomb=NM, torque-filter=HZ (libfranka's low-pass), gravity=X, inertia=X (the controller's model), bias=FX,FY,FZ[,MX,MY,MZ], quantization=RAD, "
     "noise=Q[,QDOT[,W]], stale=P, sensor-delay=N, spike=T[@J[:RAD]], seed=S."
 )
 
@@ -240,11 +240,19 @@ def parse_controller(text: str) -> str:
     return low
 
 
+#: ``--backend``'s help, the same on every command that runs a controller
+BACKEND_HELP = (
+    "auto | c | python: where the controller runs. auto (the default) is c, the task's exported C library "
+    "(compiled once, cached; the same law to 1e-9, docs/export.md), wherever it can run the configuration, "
+    "else python, said once with the reason; python is the reference."
+)
+
+
 def parse_backend(text: str) -> str:
-    """Where a controller runs: ``python`` (gac_cli.controllers) or ``c`` (the task's exported library), lower-cased."""
+    """Where a controller runs: ``auto``, ``c`` (the task's exported library) or ``python``, lower-cased."""
     low = str(text).lower()
-    if low not in ("python", "c"):
-        raise typer.BadParameter(str(UnknownNameError("backend", text, ("python", "c"))))
+    if low not in ("auto", "python", "c"):
+        raise typer.BadParameter(str(UnknownNameError("backend", text, ("auto", "c", "python"))))
     return low
 
 

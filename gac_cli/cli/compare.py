@@ -12,6 +12,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.table import Table
 
 from gac_cli.cli.common import (
+    BACKEND_HELP,
     BASE_HELP,
     DEFAULT_TASK,
     EXIT_USAGE,
@@ -88,9 +89,9 @@ def compare_cmd(
         "hold under every model).",
     ),
     backend: str = typer.Option(
-        "python",
+        "auto",
         "--backend",
-        help="python | c: run the controllers in Python or as the task's exported C library (docs/export.md).",
+        help=BACKEND_HELP,
         parser=parse_backend,
     ),
     dc_variant: str = typer.Option(
@@ -313,7 +314,8 @@ def print_comparison(comp: Any, task_name: str, data: dict[str, Any], out: Path,
         console.print(f"{style}left the tube or not passive: {line}", highlight=False)
     figures = ", ".join(data["figures"])
     console.print(escape(f"per-subject data: {out / 'subjects.csv'}; figures: {figures}"), highlight=False)
-    console.print(f"wall time: {comp.wall_time_s:.1f} s", highlight=False)
+    where = ", ".join(f"{c.upper()} {b}" for c, b in comp.backends().items())
+    console.print(f"wall time: {comp.wall_time_s:.1f} s (controllers ran in: {where})", highlight=False)
 
 
 def print_unfinished(comp: Any) -> None:

@@ -11,6 +11,7 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
 from gac_cli.cli.common import (
+    BACKEND_HELP,
     BASE_HELP,
     DEFAULT_TASK,
     EXIT_FAILED,
@@ -86,9 +87,9 @@ def simulate_cmd(
     ),
     video_size: str = typer.Option("640x480", "--video-size", help="Video frame size, WIDTHxHEIGHT pixels."),
     backend: str = typer.Option(
-        "python",
+        "auto",
         "--backend",
-        help="python | c: run the controller in Python or as the task's exported C library (docs/export.md).",
+        help=BACKEND_HELP,
         parser=parse_backend,
     ),
     states_csv: bool = typer.Option(

@@ -12,6 +12,7 @@ from rich.markup import escape
 from rich.table import Table
 
 from gac_cli.cli.common import (
+    BACKEND_HELP,
     BASE_HELP,
     DEFAULT_TASK,
     EXIT_FAILED,
@@ -26,6 +27,7 @@ from gac_cli.cli.common import (
     fail,
     faults_or_exit,
     load_task_or_exit,
+    parse_backend,
     print_json,
     stderr_is_interactive,
     task_on_robot_or_exit,
@@ -79,6 +81,7 @@ def stress_cmd(
         None, "--robot", help=ROBOT_HELP.replace("OUT/", "gac_out/stress/"), metavar="NAME|FILE"
     ),
     base: str | None = typer.Option(None, "--base", help=BASE_HELP, metavar="X,Y,Z[,YAW]"),
+    backend: str = typer.Option("auto", "--backend", help=BACKEND_HELP, parser=parse_backend),
 ) -> None:
     """Push, kick and shake the tool with scripted hands, corrupt the samples, delay the loop; tabulate what happens.
 
@@ -122,19 +125,21 @@ def stress_cmd(
     data: dict[str, Any] = {"task": model.name}
     failed = False
     if person:
-        rows = run_person(model, names, progress=step)
+        rows = run_person(model, names, progress=step, backend=backend)
         data["person"] = [r.as_dict() for r in rows]
         failed = any(r.outcome != "pass" for r in rows if r.controller != "gac-paper")
     else:
         if not search:
-            report = run_stress(model, names, selected, progress=step, delay_cycles=delay, faults=faults)
+            report = run_stress(
+                model, names, selected, progress=step, delay_cycles=delay, faults=faults, backend=backend
+            )
             data.update(report.as_dict())
             failed = any(
                 r["outcome"] != "pass" for c in data["cases"] for r in c["results"] if r["controller"] != "gac-paper"
             )
         runs = budget if budget is not None else (SEARCH_BUDGET if search else DEFAULT_SEARCH_BUDGET)
         if (search or not (no_search or push or cases or quick)) and "gac" in names:
-            found = run_search(model, runs, seed, progress=searching)
+            found = run_search(model, runs, seed, progress=searching, backend=backend)
             data["search"] = found.as_dict()
             paper = "gac-paper" in names
             if paper:  # the paper's law on the safe GAC's worst cases
@@ -146,7 +151,7 @@ def stress_cmd(
                     ("worst_report", "report"),
                 ):
                     for row, e in zip(data["search"][key], found.worst(requirement, len(data["search"][key]))):
-                        r = rerun(model, e, "gac-paper")
+                        r = rerun(model, e, "gac-paper", backend)
                         row["gac_paper"] = {"outcome": r.outcome, **r.safety.as_dict()}
             failed = failed or data["search"]["failed"] > 0
     if as_json:

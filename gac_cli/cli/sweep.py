@@ -12,6 +12,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.table import Table
 
 from gac_cli.cli.common import (
+    BACKEND_HELP,
     BASE_HELP,
     EXIT_FAILED,
     EXIT_USAGE,
@@ -45,9 +46,9 @@ def sweep_cmd(
     ),
     as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
     backend: str = typer.Option(
-        "python",
+        "auto",
         "--backend",
-        help="python | c: run the controllers in Python or as the model's exported C library (docs/export.md).",
+        help=BACKEND_HELP,
         parser=parse_backend,
     ),
     robot: str | None = typer.Option(

@@ -18,6 +18,7 @@ pose the library computes (the simulated contact sensor; ``contacts``).
 
 from __future__ import annotations
 
+import logging
 import math
 from collections.abc import Mapping
 from typing import Any
@@ -36,9 +37,13 @@ from gac_cli.task.model import PhaseModel, TaskModel
 from gac_cli.task.switch import switch_of
 from gac_cli.typing import Array
 
+log = logging.getLogger("gac.export")
 _NAN3, _NAN4 = np.full(3, math.nan), np.full(4, math.nan)
 #: where a controller's cycle runs: gac_cli.controllers (Python) or the task's exported C library
 BACKENDS = ("python", "c")
+#: what the commands take: ``auto`` (their default) is ``c`` wherever the task's library can run the
+#: configuration, else ``python`` (said once, with the reason: :func:`resolve_backend`)
+BACKEND_CHOICES = ("auto", *BACKENDS)
 
 
 class CController(Controller):
@@ -291,17 +296,81 @@ def make_c_controller(
     return ctrl
 
 
+def c_refusal(robot: RobotModel, dt: float) -> str | None:
+    """Why the task's exported library cannot run this configuration (None: it can), in words.
+
+    The library runs at a 1 ms period, has the arm's base at the origin and
+    computes J, M and g from the arm's own model file: a controller model made
+    wrong on purpose (``--fault gravity=``/``inertia=``, :class:`~gac_cli.sim.faults.ModelErrors`)
+    would be silently right in C, so it is refused. And it must be compiled.
+    """
+    from gac_cli.codegen import compiler
+
+    if compiler() is None:
+        return "no C compiler (cc, gcc or $CC) is installed"
+    if dt != FRI_PERIOD_S:
+        return f"the exported C library runs at a 1 ms period, not {dt:g} s"
+    if not robot.base_is_origin:
+        return (
+            "the exported library's kinematic chain has the arm's base at the origin, this arm stands at "
+            f"{robot.base.p.tolist()} m (docs/export.md)"
+        )
+    if robot.model_errors is not None:
+        g, i = robot.model_errors
+        return (
+            f"the controller's model is wrong on purpose (gravity x{g:g}, inertia x{i:g}) and the exported library "
+            "computes J, M and g from the arm's own model file"
+        )
+    return None
+
+
+_said: set[str] = set()
+
+
+def resolve_backend(
+    backend: str,
+    model: TaskModel,
+    robot: RobotModel | None = None,
+    *,
+    dt: float | None = None,
+    solver: str | None = None,
+) -> str:
+    """``backend`` (``auto``, ``python`` or ``c``) as the backend a run of ``model`` uses: ``python`` or ``c``.
+
+    ``auto`` is ``c`` when :func:`c_refusal` has nothing against it and the
+    task's library compiles (the compile is cached, so this also prepares the
+    library for the runs), else ``python``; a fallback is logged once per
+    reason. ``python`` and ``c`` are returned as given (``c`` refuses later,
+    with the reason, where it cannot run). UnknownNameError for anything else.
+    """
+    from gac_cli.robot.arm import interface_of, task_robot
+
+    if backend not in BACKEND_CHOICES:
+        raise UnknownNameError("backend", backend, list(BACKEND_CHOICES))
+    if backend != "auto":
+        return backend
+    robot = task_robot(model) if robot is None else robot
+    why = c_refusal(robot, interface_of(model).period_s if dt is None else dt)
+    if why is None:
+        try:
+            library_for(model, solver)
+        except (GacError, OSError) as exc:
+            why = f"the task's library could not be built: {exc}"
+    if why is None:
+        return "c"
+    if why not in _said:
+        _said.add(why)
+        log.warning("the controller runs in Python (--backend python; slower, the same law): %s", why)
+    return "python"
+
+
 def _c_backend(spec: ControllerSpec, robot: RobotModel, model: TaskModel | None, contacts: Any) -> Controller:
     """The ``c`` backend of :func:`~gac_cli.controllers.factory.build_controller`: the task's exported library."""
     if model is None:
         raise GacError("the c backend compiles the task: build_controller needs the task model")
-    if spec.dt != FRI_PERIOD_S:
-        raise GacError(f"the exported C library runs at a 1 ms period, not {spec.dt:g} s: use --backend python")
-    if not robot.base_is_origin:
-        raise GacError(
-            "the exported library's kinematic chain has the arm's base at the origin, this arm stands at "
-            f"{robot.base.p.tolist()} m: use --backend python with --base (docs/export.md)"
-        )
+    why = c_refusal(robot, spec.dt)
+    if why is not None:
+        raise GacError(f"--backend c cannot run this: {why}; use --backend python")
     safety = NAME_OPTIONS.get(spec.name.lower(), {}).get("safety", spec.safety)
     return make_c_controller(
         model,
@@ -330,20 +399,20 @@ def make_backend_controller(
     dt: float | None = None,
     delay_cycles: int | None = None,
 ) -> Controller:
-    """:func:`~gac_cli.controllers.factory.build_controller` for ``model`` on a backend: ``python`` or ``c``.
+    """:func:`~gac_cli.controllers.factory.build_controller` for ``model`` on a backend: ``auto``, ``python`` or ``c``.
 
-    ``dt`` and ``delay_cycles``: the loop the controller is told of (None: the
-    arm's interface, :func:`gac_cli.robot.arm.interface_of`; the C library
-    runs at 1 ms only). Raises UnknownNameError for another backend or
+    ``auto`` is resolved by :func:`resolve_backend` (``c`` where the library
+    can run it). ``dt`` and ``delay_cycles``: the loop the controller is told of
+    (None: the arm's interface, :func:`gac_cli.robot.arm.interface_of`; the C
+    library runs at 1 ms only). Raises UnknownNameError for another backend or
     controller name.
     """
     from gac_cli.robot.arm import interface_of, task_robot
 
-    if backend not in BACKENDS:
-        raise UnknownNameError("backend", backend, list(BACKENDS))
     if robot is None:
         robot = task_robot(model)
     interface = interface_of(model)
+    backend = resolve_backend(backend, model, robot, dt=interface.period_s if dt is None else dt, solver=solver)
     spec = ControllerSpec(
         controller,
         backend=backend,
@@ -355,4 +424,13 @@ def make_backend_controller(
     return build_controller(spec, robot, model, contacts)
 
 
-__all__ = ["BACKENDS", "CController", "library_for", "make_backend_controller", "make_c_controller"]
+__all__ = [
+    "BACKENDS",
+    "BACKEND_CHOICES",
+    "CController",
+    "c_refusal",
+    "library_for",
+    "make_backend_controller",
+    "make_c_controller",
+    "resolve_backend",
+]
