@@ -26,7 +26,8 @@ from gac_cli.cli.common import (
 
 TARGET_HELP = (
     "Also write the main/plugin for an interface: fri-lwr (LWR4+, KRC FRI), libfranka (FR3), "
-    "fri-iiwa (iiwa, Sunrise FRI; needs --with-kinematics) (docs/export.md)."
+    "fri-iiwa (iiwa, Sunrise FRI; needs --with-kinematics), ros2-control (a ros2_control controller "
+    "plugin for the task's arm; needs --with-kinematics) (docs/export.md)."
 )
 
 

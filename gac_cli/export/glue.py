@@ -9,7 +9,10 @@ interface's lag (:func:`delay_cycles`), the start from the first packet,
 the interface's state checks, a clean stop and a log of every cycle.
 
 The templates live in ``templates/glue/`` (package data) and use the
-library prefix ``gacx``/``GACX`` like the library's own templates.
+library prefix ``gacx``/``GACX`` like the library's own templates. The
+``ros2-control`` target writes a controller plugin instead of a main, with
+its pluginlib description, an example parameter file and the CMakeLists.txt
+and package.xml of a package for it.
 """
 
 from __future__ import annotations
@@ -51,7 +54,24 @@ TARGETS: dict[str, Target] = {
     "fri-iiwa": Target(
         "fri-iiwa", "iiwa14", ("fri_iiwa_main.cpp",), "c++", True, "KUKA LBR iiwa through Sunrise FRI (Client SDK)"
     ),
+    "ros2-control": Target(
+        "ros2-control",
+        None,
+        (
+            "ros2_control_controller.cpp",
+            "ros2_control_plugin.xml",
+            "ros2_control_controllers.yaml",
+            "ros2_control_CMakeLists.txt",
+            "ros2_control_package.xml",
+        ),
+        "c++",
+        True,
+        "any arm through a ros2_control controller plugin (effort commands, an F/T sensor)",
+    ),
 }
+
+#: the ros2_control controller's class and plugin names (``gacx`` is replaced by the library's prefix)
+ROS2_CONTROL_CLASS = "gacx_ros2_control::GacController"
 
 
 def filter_lag_cycles(cutoff_hz: float, period_s: float) -> float:
@@ -74,6 +94,43 @@ class Delay(NamedTuple):
     note: str
 
 
+def ros2_control_delay(period_s: float, base_delay: int, blocking_read_write: bool = False) -> Delay:
+    """The delay the library is told under ros2_control's controller_manager, and how it was derived.
+
+    The controller_manager's loop (``controller_manager/src/ros2_control_node.cpp``) runs, every
+    period T = 1 / ``update_rate``, ``read()`` -> ``update()`` -> ``write()`` of all hardware components and
+    controllers: the controller's ``update()`` sees the states ``read()`` copied in the same cycle, and
+    its effort command leaves in that cycle's ``write()``. The controller_manager therefore adds no cycle
+    of its own; what it adds depends on how the hardware component meets the arm:
+
+    * ``blocking_read_write`` (the controller_manager's
+      ``hardware_synchronization.expect_blocking_read_write: true``, a hardware component whose
+      ``read()`` blocks until the arm's packet of this cycle arrives and whose ``write()`` answers it):
+      the loop is the arm's own, so the delay is the arm's interface delay ``base_delay`` (ARMS: a
+      command computed from cycle k acts from k + 1);
+    * otherwise (the default: the controller_manager sleeps on its own clock, the hardware component
+      exchanges packets with the arm in a thread of its own, e.g. around libfranka's or FRI's callback):
+      ``read()`` returns the newest state that thread received, up to one period old, and ``write()``
+      leaves the command for that thread's next exchange, up to one period later; the two clocks
+      drift, so the lag is anywhere in (0, 1] extra cycle: rounded up, ``base_delay + 1`` (the render
+      bound holds for a delay up to the one it is told, docs/safety.md 3.3).
+
+    A controller whose ``update_rate`` is below the controller_manager's, or run ``is_async``, would add
+    more; the generated controller refuses both (``on_configure``).
+    """
+    extra = 0 if blocking_read_write else 1
+    cycles = base_delay + extra
+    if blocking_read_write:
+        how = "the hardware's read() blocks on the arm's packet (expect_blocking_read_write): no extra cycle"
+    else:
+        how = "+ 1 cycle: read() returns the hardware thread's newest state and write() waits for its next exchange"
+    note = (
+        f"{base_delay} cycle of the arm's actuation delay; the controller_manager runs read() -> update() -> write() "
+        f"in one period of {period_s * 1e3:g} ms (no cycle of its own); {how} = {cycles}"
+    )
+    return Delay(cycles, note)
+
+
 def delay_cycles(target: str, period_s: float, base_delay: int) -> Delay:
     """The delay the library is told on ``target``: the interface's actuation delay plus its filter's lag, rounded up.
 
@@ -82,7 +139,11 @@ def delay_cycles(target: str, period_s: float, base_delay: int) -> Delay:
     adds its low-pass (:func:`filter_lag_cycles`): 1 + ceil(1.59) = 3 at the
     default 100 Hz; the render bound is stable for the longer delay it is
     told, not for a shorter one (docs/safety.md 3.3), so the lag is rounded up.
+    ``ros2-control``: :func:`ros2_control_delay` (the controller_manager's loop
+    and a hardware component that does not block on the arm's packet: 2).
     """
+    if target == "ros2-control":
+        return ros2_control_delay(period_s, base_delay)
     if target == "libfranka":
         lag = filter_lag_cycles(FRANKA_CUTOFF_HZ, period_s)
         cycles = base_delay + math.ceil(lag - 1e-9)
@@ -134,7 +195,15 @@ def glue_files(
     base_delay = info.delay_cycles if info is not None else 1
     delay = delay_cycles(target, period, base_delay)
     base = robot.base
+    blocking = ros2_control_delay(period, base_delay, blocking_read_write=True)
+    joints = ", ".join('"' + n.replace('"', "") + '"' for n in robot.joint_names)
     subst = {
+        "@DELAY_CYCLES_BLOCKING@": str(blocking.cycles),
+        "@DELAY_NOTE_BLOCKING@": blocking.note,
+        "@UPDATE_RATE_HZ@": str(round(1.0 / period)),
+        "@JOINT_NAMES@": "{" + joints + "}",
+        "@JOINT_NAMES_YAML@": "[" + ", ".join(n.replace('"', "") for n in robot.joint_names) + "]",
+        "@NQ@": str(robot.nq),
         "@TARGET@": target,
         "@TASK@": task_name.replace("*/", "* /"),
         "@ARM@": robot.name,
@@ -162,6 +231,7 @@ def glue_files(
 
 __all__ = [
     "FRANKA_CUTOFF_HZ",
+    "ROS2_CONTROL_CLASS",
     "TARGETS",
     "Delay",
     "Target",
@@ -169,4 +239,5 @@ __all__ = [
     "delay_cycles",
     "filter_lag_cycles",
     "glue_files",
+    "ros2_control_delay",
 ]
