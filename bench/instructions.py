@@ -44,20 +44,29 @@ ROOT = HERE.parent
 PROGRAM = """
 import json, sys
 task_name, controller, duration, options = sys.argv[1], sys.argv[2], float(sys.argv[3]), json.loads(sys.argv[4])
+backend = sys.argv[5]
 sys.path.insert(0, {bench!r})
 from simulate import _api
 load_task, resolve_task, simulate, default_subject = _api()
 task = load_task(resolve_task(task_name))
-simulate(task, controller, default_subject(), duration=0.3, **options)
-r = simulate(task, controller, default_subject(), duration=duration, **options)
+def make():
+    if backend == "python":
+        return controller
+    from gac_cli.export.controller import make_backend_controller
+    return make_backend_controller(task, controller, backend)
+simulate(task, make(), default_subject(), duration=0.3, **options)
+r = simulate(task, make(), default_subject(), duration=duration, **options)
 print("CYCLES", len(r.log.t))
 """
 
 
-def count(tree: Path, task: str, controller: str, duration: float, options: dict | None = None) -> tuple[int, int]:
+def count(
+    tree: Path, task: str, controller: str, duration: float, options: dict | None = None, backend: str = "python"
+) -> tuple[int, int]:
     """(instructions, cycles) of one run of ``duration`` s against the package in ``tree``.
 
-    ``options`` go to ``simulate()`` (``operator``, ``delay_cycles``).
+    ``options`` go to ``simulate()`` (``operator``, ``delay_cycles``); ``backend``: where the controller runs
+    (``python``: by name, as every revision takes it; ``auto``/``c``: ``make_backend_controller``).
     """
     python = os.path.realpath(sys.executable)  # not a shim script: valgrind must see the interpreter
     with tempfile.TemporaryDirectory(prefix="gac-cg-") as tmp:
@@ -65,7 +74,7 @@ def count(tree: Path, task: str, controller: str, duration: float, options: dict
         prog.write_text(PROGRAM.format(bench=str(HERE)))
         cmd = ["valgrind", "--tool=callgrind", f"--callgrind-out-file={tmp}/cg.out", python, str(prog)]
         env = dict(os.environ, PYTHONPATH=str(tree), OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
-        args = [task, controller, str(duration), json.dumps(options or {})]
+        args = [task, controller, str(duration), json.dumps(options or {}), backend]
         proc = subprocess.run([*cmd, *args], env=env, capture_output=True, text=True)
     m_i = re.search(r"Collected\s*:\s*(\d+)", proc.stderr)
     m_c = re.search(r"CYCLES (\d+)", proc.stdout)
@@ -74,10 +83,10 @@ def count(tree: Path, task: str, controller: str, duration: float, options: dict
     return int(m_i.group(1)), int(m_c.group(1))
 
 
-def per_cycle(tree: Path, args: argparse.Namespace, controller: str, options: dict) -> float:
+def per_cycle(tree: Path, args: argparse.Namespace, controller: str, options: dict, backend: str = "python") -> float:
     """Instructions per cycle of the loop (difference of a long and a short run)."""
-    i0, n0 = count(tree, args.task, controller, args.short, options)
-    i1, n1 = count(tree, args.task, controller, args.long, options)
+    i0, n0 = count(tree, args.task, controller, args.short, options, backend)
+    i1, n1 = count(tree, args.task, controller, args.long, options, backend)
     if n1 <= n0:
         raise RuntimeError(f"the long run ({n1} cycles) is not longer than the short one ({n0}): the run ended early")
     return (i1 - i0) / (n1 - n0)
@@ -91,12 +100,18 @@ def main() -> None:
     add_run_options(ap)
     ap.add_argument("--short", type=float, default=0.5, help="length of the short run, s")
     ap.add_argument("--long", type=float, default=2.0, help="length of the long run, s (the run must not end earlier)")
+    ap.add_argument(
+        "--backend",
+        choices=("python", "auto", "c"),
+        default="python",
+        help="where the current tree's controller runs (auto: what gac simulate runs; the reference: python)",
+    )
     args = ap.parse_args()
     if shutil.which("valgrind") is None:
         sys.exit("valgrind is not installed (apt-get install valgrind)")
     options = run_options(args)
-    current = per_cycle(ROOT, args, args.controller, options)
-    what = ", ".join(f"{k}={v}" for k, v in options.items())
+    current = per_cycle(ROOT, args, args.controller, options, args.backend)
+    what = ", ".join(f"{k}={v}" for k, v in [*options.items(), ("backend", args.backend)])
     print(f"current: {args.task}/{args.controller} {what}: {current / 1e3:.1f} k instructions per cycle")
     if args.reference:
         sys.path.insert(0, str(HERE))

@@ -12,7 +12,11 @@ bench run, and the ratio current / reference is printed: a speed claim needs
 both numbers from one run on one machine.
 
     python bench/simulate.py [--task cutting] [--controller gac] [--repeats 5] [--reference HEAD~1] [--json]
-    python bench/simulate.py --backend c         # the controller as the task's exported C library
+    python bench/simulate.py                     # the default (auto: the C library, the loop in C) and python
+    python bench/simulate.py --backend c         # only this backend
+
+Without ``--backend`` the default backend (what ``gac simulate`` runs: ``auto``) and ``--backend python``
+(the Python controller, hence the Python loop) are measured in the same run, side by side, with their ratio.
 """
 
 from __future__ import annotations
@@ -63,7 +67,7 @@ def measure(task_name: str, controller: str, repeats: int, backend: str = "pytho
     task = load_task(resolve_task(task_name))
 
     def make() -> object:
-        if backend == "python":
+        if backend == "python" or _api_is_old():
             return controller  # simulate() builds it
         from gac_cli.export.controller import make_backend_controller
 
@@ -89,6 +93,7 @@ def measure(task_name: str, controller: str, repeats: int, backend: str = "pytho
         "task": task_name,
         "controller": controller,
         "backend": backend,
+        "loop": getattr(r, "loop", "python"),
         "status": r.status,
         "cycles": n,
         "simulated_s": n * 1e-3,
@@ -99,9 +104,19 @@ def measure(task_name: str, controller: str, repeats: int, backend: str = "pytho
     }
 
 
+def _api_is_old() -> bool:
+    """A revision before the exported library's backend (the reference of an old comparison)."""
+    try:
+        import gac_cli.export.controller  # noqa: F401
+    except ImportError:
+        return True
+    return False
+
+
 def _print(label: str, m: dict) -> None:
+    where = f" (--backend {m.get('backend', 'python')}, loop in {m.get('loop', 'python')})"
     print(
-        f"{label}: {m['task']}/{m['controller']}{' (C backend)' if m.get('backend') == 'c' else ''}, {m['cycles']} cycles ({m['simulated_s']:.2f} s simulated), "
+        f"{label}: {m['task']}/{m['controller']}{where}, {m['cycles']} cycles ({m['simulated_s']:.2f} s simulated), "
         f"status {m['status']}: wall {m['wall_s']:.3f} s -> {m['real_time_factor']:.1f}x real time"
     )
     for k, v in m["us_per_cycle"].items():
@@ -118,9 +133,16 @@ def main() -> None:
     add_run_options(ap)
     ap.add_argument(
         "--backend",
-        choices=("python", "c"),
+        choices=("auto", "python", "c"),
+        default=None,
+        help="where the current tree's controller runs (default: auto and python, side by side; the reference: "
+        "its own default)",
+    )
+    ap.add_argument(
+        "--reference-backend",
+        choices=("auto", "python", "c"),
         default="python",
-        help="where the current tree's controller runs (c: the task's exported library; the reference: python)",
+        help="the reference's backend (default python: what every revision before auto ran by default)",
     )
     ap.add_argument("--json", action="store_true", help="print the measurement(s) as JSON only")
     args = ap.parse_args()
@@ -129,14 +151,18 @@ def main() -> None:
     except (AttributeError, OSError):
         pass
     options = run_options(args)
-    current = measure(args.task, args.controller, args.repeats, args.backend, **options)
+    current = measure(args.task, args.controller, args.repeats, args.backend or "auto", **options)
     out = {"current": current}
+    if args.backend is None:  # the default and the Python reference, side by side
+        out["python"] = measure(args.task, args.controller, args.repeats, "python", **options)
+        out["ratio_rtf_default_over_python"] = current["real_time_factor"] / out["python"]["real_time_factor"]
     if args.reference:
         sys.path.insert(0, str(Path(__file__).resolve().parent))
         from _ref import run_at_revision
 
         ref_ctrl = args.reference_controller or args.controller
         flags = ["--task", args.task, "--controller", ref_ctrl, "--repeats", str(args.repeats), "--json"]
+        flags += ["--backend", args.reference_backend]
         flags += [*(["--operator", args.operator] if args.reference_options and args.operator else [])]
         flags += [*(["--delay", str(args.delay)] if args.reference_options and args.delay is not None else [])]
         ref = json.loads(run_at_revision(args.reference, "bench/simulate.py", flags, script_from_current=True))
@@ -146,6 +172,9 @@ def main() -> None:
         print(json.dumps(out, indent=2))
         return
     _print("current", current)
+    if "python" in out:
+        _print("current, --backend python", out["python"])
+        print(f"real-time factor, default / --backend python: {out['ratio_rtf_default_over_python']:.2f}")
     if args.reference:
         _print(f"reference {args.reference}", out["reference"])
         print(f"real-time factor, current / reference: {out['ratio_rtf_current_over_reference']:.3f}")

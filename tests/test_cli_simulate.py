@@ -105,7 +105,8 @@ def test_simulate_divergence_keeps_log(tmp_path, monkeypatch):
         return real(self, tau, w)
 
     monkeypatch.setattr(pl.Plant, "step", step)
-    res = runner.invoke(app, ["simulate", "--duration", "2", "--out", str(tmp_path), "--json"])
+    # injected into the Python plant's step: the Python loop (the loop in C: tests/test_fast_loop.py)
+    res = runner.invoke(app, ["simulate", "--duration", "2", "--out", str(tmp_path), "--json", "--backend", "python"])
     assert res.exit_code == 1
     data = json.loads(res.stdout)
     assert data["status"].startswith("diverged") and "injected divergence" in data["status"]

@@ -216,3 +216,25 @@ def test_a_push_to_the_barrier_behind_libfrankas_filter(cutting_on_fr3):
         assert res.delay_cycles == info.delay_cycles and res.passive, told
         peak[told] = res.metrics.max_psi
     assert peak[glue] < 0.6 and peak[glue] * 1.5 < peak[bare] < 1.0, peak
+
+
+def test_the_glues_loop_from_the_command_line(tmp_path):
+    """``gac simulate --robot fr3 --delay D --fault delay=1-D --fault torque-filter=100``: the controller told the
+    libfranka glue's delay D over a plant of one cycle and the filter; a plant delay below zero is refused."""
+    import json
+
+    from helpers import run_gac
+
+    info = ARMS["fr3"]
+    told = delay_cycles("libfranka", info.period_s, info.delay_cycles).cycles
+    plant = info.delay_cycles  # the arm's own delay, without the filter's lag
+    r = run_gac("simulate", "cutting", "--robot", "fr3", "--delay", str(told), "--fault", f"delay={plant - told}",
+                "--fault", "torque-filter=100", "--out", str(tmp_path / "run"), "--json")  # fmt: skip
+    assert r.code == 0, r.stderr
+    data = json.loads(r.stdout)
+    assert data["metrics"]["max_psi"] < 1.0 and data["passive"] is True
+    bad = run_gac("simulate", "cutting", "--delay", "0", "--fault", "delay=-1", "--out", str(tmp_path / "bad"))
+    assert bad.code != 0 and "the plant's delay would be -1 cycles" in bad.stderr and "Traceback" not in bad.stderr
+    assert parse_faults(["delay=-2"]).plant.extra_delay_cycles == -2
+    with pytest.raises(FaultSpecError, match=r"expected an integer >= 0"):
+        parse_faults(["jitter=-1"])

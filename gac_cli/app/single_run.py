@@ -53,6 +53,7 @@ def run_single(
     states_csv: bool = False,
     faults: Faults | None = None,
     dc_variant: str = DEFAULT_DC_VARIANT,
+    delay_cycles: int | None = None,
 ) -> RunReport:
     """Simulate ``controller`` on ``task`` with ``subject`` as the operator model ``operator``.
 
@@ -63,7 +64,8 @@ def run_single(
     ``states_csv``: also write ``out/states.csv``, what the controller read and commanded each cycle
     (the input of an exported library's ``example``). ``faults``: the loop's conditions
     (:class:`~gac_cli.sim.faults.Faults`; the controller's model errors are applied to its robot model).
-    ``dc_variant``: the form of DC's law when ``controller`` is ``dc`` (a name of ``DC_VARIANTS``,
+    ``delay_cycles``: the actuation delay the controller is told, cycles (None: the arm's interface's; the plant
+    delays as much plus ``faults.plant.extra_delay_cycles``). ``dc_variant``: the form of DC's law when ``controller`` is ``dc`` (a name of ``DC_VARIANTS``,
     docs/dc_baseline.md; UnknownNameError for another name).
     ``video`` (.mp4 or .gif) renders the run offscreen afterwards at ``video_size`` (needs the
     ``video`` extra, checked before the run: :func:`gac_cli.analysis.video.require_video`).
@@ -78,7 +80,9 @@ def run_single(
     robot = faults.model.apply(task_robot(task))
     dc = DCParameters(variant=dc_variant) if controller == "dc" and dc_variant != DEFAULT_DC_VARIANT else None
     backend = resolve_backend(backend, task, robot, dt=faults.plant.period_s, solver=solver)  # auto: c where it can
-    ctrl = make_backend_controller(task, controller, backend, robot, solver=solver, dt=faults.plant.period_s, dc=dc)
+    ctrl = make_backend_controller(
+        task, controller, backend, robot, solver=solver, dt=faults.plant.period_s, dc=dc, delay_cycles=delay_cycles
+    )
     hooks: list[Any] = [recorder] if recorder is not None else []
     states = StateRecorder() if states_csv and out is not None else None
     if states is not None:
@@ -93,6 +97,7 @@ def run_single(
         progress=progress,
         hooks=hooks,
         faults=faults,
+        delay_cycles=delay_cycles,
     )
     metrics = compute_metrics(result)
     safety = compute_safety(result)
@@ -104,6 +109,7 @@ def run_single(
         "operator": operator,
         "viewing": viewing_summary(task.spec.viewing),  # how the person saw the task (docs/viewing.md)
         "backend": backend,
+        "loop": result.loop,  # where the cycles ran: c (sim/loop.c) or python (the same log)
         **({"dc_variant": dc_variant} if controller == "dc" else {}),
         "completed": result.completed,
         "status": result.status,

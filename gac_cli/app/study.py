@@ -32,7 +32,8 @@ from gac_cli.errors import GacError, Location, Problem, TaskFileError, UnknownNa
 from gac_cli.pose import Pose
 from gac_cli.robot.arm import interface_of, task_robot
 from gac_cli.robot.ik import solve_ik
-from gac_cli.sim.human import DEFAULT_OPERATOR, OPERATORS, SubjectParams, make_operator, sample_population
+from gac_cli.sim.human import DEFAULT_OPERATOR, OPERATORS, SubjectParams, sample_population
+from gac_cli.sim.operator_native import make_operator as make_native_operator
 from gac_cli.sim.run import simulate
 from gac_cli.task.model import TaskModel, build_task
 from gac_cli.task.transform import PHASE_FIELDS, RigidTransform, constant_value, transform_task, with_overrides
@@ -382,7 +383,7 @@ def execute(spec: RunSpec, keep_path: bool = False) -> dict[str, Any]:
         row["backend"] = backend
         ctrl: Any = make_backend_controller(setup.model, law, backend, robot, contacts=contacts, dc=dc)
         op_name = DEFAULT_OPERATOR if spec.operator == "default" else spec.operator
-        operator = make_operator(op_name, subject, dt=interface_of(setup.world).period_s)
+        operator = make_native_operator(op_name, subject, dt=interface_of(setup.world).period_s)  # C where it can
         model = None if setup.model is setup.world else setup.model
         duration = study.spec.duration_s
         result = simulate(setup.world, ctrl, subject, model=model, operator=operator, seed=spec.seed,

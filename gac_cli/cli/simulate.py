@@ -110,6 +110,15 @@ def simulate_cmd(
     ),
     robot: str | None = typer.Option(None, "--robot", help=ROBOT_HELP, metavar="NAME|FILE"),
     base: str | None = typer.Option(None, "--base", help=BASE_HELP, metavar="X,Y,Z[,YAW]"),
+    delay: int | None = typer.Option(
+        None,
+        "--delay",
+        min=0,
+        max=64,
+        help="Actuation delay the controller is told, cycles (default: the arm's interface's, LWR4+ FRI: 1); the "
+        "plant delays as much plus --fault delay=N (N < 0: less, e.g. --delay 3 --fault delay=-2 for the libfranka "
+        "glue's loop).",
+    ),
 ) -> None:
     """Simulate a simulated operator guiding the arm (the LWR4+, or --robot) along a task, at the arm's period.
 
@@ -168,6 +177,7 @@ def simulate_cmd(
                 states_csv=states_csv,
                 faults=faults,
                 dc_variant=variant,
+                delay_cycles=delay,
                 **vid,
             )
         else:
@@ -183,7 +193,7 @@ def simulate_cmd(
                 report = run_single(
                     model, name, subj, seed=seed, duration=duration, solver=solver, out=out, plot=plot,
                     progress=lambda t: prog.update(tid, completed=t), operator=person, backend=backend,
-                    states_csv=states_csv, faults=faults, dc_variant=variant, **vid,
+                    states_csv=states_csv, faults=faults, dc_variant=variant, delay_cycles=delay, **vid,
                 )  # fmt: skip
     except ValueError as exc:  # an unknown or unusable solver
         fail(str(exc), EXIT_USAGE)

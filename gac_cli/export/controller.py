@@ -18,6 +18,7 @@ pose the library computes (the simulated contact sensor; ``contacts``).
 
 from __future__ import annotations
 
+import ctypes
 import logging
 import math
 from collections.abc import Mapping
@@ -206,13 +207,67 @@ class CController(Controller):
         return raw[o["tau_total"] : o["tau_total"] + self.library.nq]
 
     def _contact(self, obj: Any, state: FRIState) -> Array:
-        """The watched object's wrench at the tool pose and twist the library computes from the measured q."""
+        """The watched object's wrench at the tool pose and twist the library computes from the measured q.
+
+        The twist ``J qdot`` is summed in joint order on floats (not BLAS's order), as the loop in C
+        (``sim/loop.c``) sums it: the two loops then agree bit for bit.
+        """
         kin = self.context.kinematics(state.q) if np.isfinite(state.q).all() else None
         if kin is None:
             return np.zeros(6)
         p, Q, J, _, _ = kin
-        v = J @ np.asarray(state.qdot, float) if np.isfinite(state.qdot).all() else np.zeros(6)
+        qdot = np.asarray(state.qdot, float)
+        v = np.array([_dot(row, qdot.tolist()) for row in J.tolist()]) if np.isfinite(qdot).all() else np.zeros(6)
         return np.asarray(obj.wrench(Pose(p, Q), v), float)
+
+    # ----------------------------------------------------------------- the loop in C
+
+    def native_port(self) -> dict[str, Any]:
+        """What the loop in C (``gac_cli.sim.fast_loop``) needs to run this controller's cycle without Python.
+
+        The addresses of ``NAME_step_q``, ``NAME_kinematics``, the context and its input and output structs
+        and of their fields, as ints; and :meth:`sync_from_loop` / the phase fields it reads and writes.
+        """
+        ctx, lib = self.context, self.library
+        In, Out = type(ctx.input), type(ctx.output)
+        i_at, o_at = ctypes.addressof(ctx.input), ctypes.addressof(ctx.output)
+        fn = ctypes.cast
+        return {
+            "step": fn(lib.step_q, ctypes.c_void_p).value,
+            "kinematics": fn(lib.kinematics, ctypes.c_void_p).value,
+            "ctx": ctx._ptr,
+            "in": i_at,
+            "out": o_at,
+            "in_t": i_at + In.t.offset,
+            "in_q": i_at + In.q.offset,
+            "in_qdot": i_at + In.qdot.offset,
+            "in_wext": i_at + In.wrench_ext.offset,
+            "in_wcon": i_at + In.wrench_contact.offset,
+            "out_ints": o_at,
+            "out_tau_total": o_at + Out.tau_total.offset,
+            "out_sigma": o_at + Out.sigma.offset,
+            "out_psi5": o_at + Out.psi.offset,
+            "nq": lib.nq,
+        }
+
+    def loop_phase(self) -> tuple[int, int, int, int, Any]:
+        """``(library phase, expected phase or -1, cycles in it, its sigma's dimension, the object its contact
+        sensor watches or None)``: what the loop in C needs of the phase."""
+        c = self._c_phase
+        watched = self._watch[c] if c >= 0 else None
+        return c, -1 if self._expected is None else self._expected, self._cycles, self._m[c] if c >= 0 else 0, watched
+
+    def loop_check_switch(self, got: int) -> None:
+        """The loop in C's step ran in the library's phase ``got``: the check of :meth:`command` (never raises)."""
+        self._check_switch(got)
+
+    def sync_from_loop(self, cycles: int) -> None:
+        """After cycles run by the loop in C: its count of cycles in the phase, and the library's counters."""
+        self._cycles = cycles
+        out = self._out
+        self._c_errors = int(out.errors)
+        self.errors = self._c_errors + self.switch_mismatches
+        self.guard.rejected = int(out.rejected)
 
     def _check_switch(self, got: int) -> None:
         """After a step: the library's phase against the run's (the library switched, or should have)."""
@@ -294,6 +349,14 @@ def make_c_controller(
     if dc is not None:
         ctrl.set_dc_parameters(dc)
     return ctrl
+
+
+def _dot(a: list[float], b: list[float]) -> float:
+    """``sum_j a_j b_j`` in index order on floats (what loop.c computes)."""
+    s = 0.0
+    for x, y in zip(a, b, strict=True):
+        s += x * y
+    return s
 
 
 def c_refusal(robot: RobotModel, dt: float) -> str | None:

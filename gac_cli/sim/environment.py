@@ -103,12 +103,17 @@ class Plane(EnvironmentObject):
         self.name = name
 
     def wrench(self, pose: Pose, velocity: Array) -> Array:
+        # on floats, summed in axis order (as the Sphere, for the bits): what the loop in C (sim/loop.c) computes
+        px, py, pz = np.asarray(pose.p, float).tolist()
+        ax, ay, az = self.point.tolist()
+        nx, ny, nz = self.normal.tolist()
         w = np.zeros(6)
-        depth = float((self.point - pose.p) @ self.normal)
+        depth = (ax - px) * nx + (ay - py) * ny + (az - pz) * nz
         if depth > 0.0:
-            fn = self.stiffness * depth - self.damping * float(np.asarray(velocity)[:3] @ self.normal)
+            vx, vy, vz = np.asarray(velocity, float)[:3].tolist()
+            fn = self.stiffness * depth - self.damping * (vx * nx + vy * ny + vz * nz)
             if fn > 0.0:
-                w[:3] = fn * self.normal
+                w[:3] = (fn * nx, fn * ny, fn * nz)
         return w
 
     def inward(self, point: Array) -> Array:

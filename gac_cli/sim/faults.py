@@ -85,7 +85,9 @@ class PlantFaults:
     torque_noise_Nm: float = 0.0  #: standard deviation of white noise on every joint's torque, Nm (per cycle)
     ripple_Nm: float = 0.0  #: amplitude of a torque ripple ``A sin(2 pi q_i / period + phi_i)`` per joint, Nm
     ripple_period_rad: float = RIPPLE_PERIOD_RAD  #: its spatial period, rad
-    extra_delay_cycles: int = 0  #: actuation delay beyond what the controller was told, cycles
+    #: actuation delay beyond what the controller was told, cycles (< 0: shorter than told, e.g. a controller told
+    #: the delay of a filter's lag as well, as the libfranka glue's)
+    extra_delay_cycles: int = 0
     jitter_cycles: int = 0  #: each command arrives up to this many cycles later still (uniform), cycles
     friction_scale: float = 1.0  #: the arm's viscous joint friction over the model file's
     coulomb_Nm: float = 0.0  #: dry (Coulomb) friction on every joint, Nm
@@ -105,10 +107,10 @@ class PlantFaults:
         _finite("torque ripple (Nm)", self.ripple_Nm, 0.0, 1e3)
         if not (math.isfinite(self.ripple_period_rad) and self.ripple_period_rad > 0.0):
             raise FaultSpecError(f"fault ripple: the period must be > 0 rad (got {self.ripple_period_rad})")
-        for name in ("extra_delay_cycles", "jitter_cycles"):
+        for name, lowest in (("extra_delay_cycles", -100), ("jitter_cycles", 0)):  # a delay may be shorter than told
             v = getattr(self, name)
-            if not (isinstance(v, int) and 0 <= v <= 100):
-                raise FaultSpecError(f"fault {name}: expected an integer in [0, 100] cycles, got {v!r}")
+            if not (isinstance(v, int) and lowest <= v <= 100):
+                raise FaultSpecError(f"fault {name}: expected an integer in [{lowest}, 100] cycles, got {v!r}")
         _finite("friction scale", self.friction_scale, 0.0, 100.0)
         _finite("Coulomb friction (Nm)", self.coulomb_Nm, 0.0, 1e3)
         if self.period_s is not None:
@@ -187,7 +189,7 @@ class Faults:
 
 #: ``--fault NAME=VALUE``: what each name sets (docs/cli.md, "Faults")
 FAULT_NAMES: dict[str, str] = {
-    "delay": "actuation delay beyond what the controller is told, cycles (integer, e.g. delay=2)",
+    "delay": "actuation delay beyond what the controller is told, cycles (integer, e.g. delay=2; < 0: shorter)",
     "jitter": "each command arrives up to N cycles later still, uniformly (integer)",
     "period": "control period, s (e.g. period=0.002; the controller is told)",
     "payload": "unknown payload, kg, optionally @x,y,z its centre in the tool frame, m (payload=1@0,0,0.05)",
@@ -220,10 +222,11 @@ def _numbers(name: str, text: str, counts: Sequence[int]) -> list[float]:
     return [float(p) for p in parts]
 
 
-def _integer(name: str, text: str) -> int:
+def _integer(name: str, text: str, signed: bool = False) -> int:
     t = text.strip().lstrip("+")
-    if not re.fullmatch(r"\d+", t):
-        raise FaultSpecError(f"fault {name}: expected an integer >= 0, got '{text}' ({FAULT_NAMES[name]})")
+    if not re.fullmatch(r"-?\d+" if signed else r"\d+", t):
+        what = "an integer" if signed else "an integer >= 0"
+        raise FaultSpecError(f"fault {name}: expected {what}, got '{text}' ({FAULT_NAMES[name]})")
     return int(t)
 
 
@@ -245,7 +248,7 @@ def parse_faults(specs: Sequence[str], base: Faults | None = None, dt: float = F
             raise FaultSpecError(f"fault '{spec}': expected {name}=VALUE ({FAULT_NAMES[name]})")
         value = value.strip()
         if name == "delay":
-            plant["extra_delay_cycles"] = _integer(name, value)
+            plant["extra_delay_cycles"] = _integer(name, value, signed=True)
         elif name == "jitter":
             plant["jitter_cycles"] = _integer(name, value)
         elif name == "period":

@@ -44,6 +44,7 @@ Each cycle of :meth:`GuidedRun.step`:
 
 from __future__ import annotations
 
+import logging
 import math
 import time
 from collections import deque
@@ -69,11 +70,11 @@ from gac_cli.sim.human import (
     Operator,
     SubjectParams,
     default_subject,
-    make_operator,
     sample_population,
 )
 from gac_cli.sim.human.viewing import viewing_of
 from gac_cli.sim.log import LogRecorder, RunLog
+from gac_cli.sim.operator_native import make_operator as make_native_or_python_operator
 from gac_cli.sim.path import SampledPath
 from gac_cli.sim.plant import FRI_DELAY_CYCLES, Plant, PlantState
 from gac_cli.sim.sensors import SensorFaults
@@ -83,6 +84,8 @@ from gac_cli.typing import Array
 
 if TYPE_CHECKING:
     from gac_cli.sim.metrics import Metrics, SafetyMetrics
+
+log = logging.getLogger("gac.run")
 
 DT = FRI_PERIOD_S  #: the default arm's period (the LWR4+ FRI loop's), s; a run takes its arm's (interface_of)
 SETTLE_SPEED_M_S = 0.01  #: the tool counts as settled below this speed...
@@ -194,6 +197,7 @@ class SimulationResult:
     start_psi: float = 0.0
     #: what the person believed at the end (their own judgement, next to the run's completion test)
     person: PersonReport | None = None
+    loop: str = "python"  #: where the cycles ran: "c" (sim/loop.c, bit for bit the Python loop's) or "python"
 
     @property
     def metrics(self) -> Metrics:
@@ -303,11 +307,17 @@ class GuidedRun:
         self.q_init = np.radians(task.spec.robot.q0_deg) if q0 is None else np.asarray(q0, float)
         self.recorder = LogRecorder()
         self.hooks: list[RunHook] = [self.recorder, *hooks]
+        told = FRI_DELAY_CYCLES if delay_cycles is None else delay_cycles
+        if told + plant_faults.extra_delay_cycles < 0:
+            raise GacError(
+                f"the plant's delay would be {told + plant_faults.extra_delay_cycles} cycles: the controller is told "
+                f"{told}, the fault delay={plant_faults.extra_delay_cycles} (the plant's delay must be >= 0)"
+            )
         self.plant = Plant(
             task_robot(task),
             objects_from_spec(task.spec.environment),
             dt=self.dt,
-            delay_cycles=(FRI_DELAY_CYCLES if delay_cycles is None else delay_cycles) + plant_faults.extra_delay_cycles,
+            delay_cycles=told + plant_faults.extra_delay_cycles,
             faults=plant_faults,
         )
         for ph in (*self.model.phases, *self.world.phases):  # compile/load evaluators now, not inside the loop
@@ -321,6 +331,8 @@ class GuidedRun:
         self._gravity_gap = plant_faults.payload_kg > 0.0 or getattr(controller.robot, "model_errors", None) is not None
         self._disturbed = self._gravity_gap or plant_faults.torque_disturbance
         self._t_controller = self._t_operator = self._t_world = self._t_plant = 0.0
+        #: the loop that ran the cycles: "c" (gac_cli.sim.fast_loop, from :meth:`run`) or "python" (:meth:`step`)
+        self.loop = "python"
         #: an operator that tells a wall from a guide is told of every contact (None: it is not, or nothing to touch)
         self._sense_contact: Callable[[bool], None] | None = (
             getattr(operator, "sense_contact", None) if self.plant.environment else None
@@ -442,12 +454,7 @@ class GuidedRun:
         self._poses.append((new.tool.p, new.tool.Q))
         t_next = self._k * self.dt
         if self._switch is not None and self._switch_holds(model_info.sigma, new):
-            self._phase += 1
-            self.switch_times.append(t_next)
-            self._begin_phase(t_next)
-            self._settle_since = None
-            for h in self.hooks:
-                h.on_phase_switch(self, t_next, self._phase)
+            self._next_phase(t_next)
         elif self._last_phase and self.operator.progress > 0.9 and self._at_goal(new):
             self._settle_since = t if self._settle_since is None else self._settle_since
             if t - self._settle_since >= SETTLE_TIME_S:
@@ -461,6 +468,15 @@ class GuidedRun:
         if self._k >= self.n_max:
             return self._end("time limit")
         return False
+
+    def _next_phase(self, t: float) -> None:
+        """The switch held in the cycle that ended at ``t``: the next phase begins (anchored at the state now)."""
+        self._phase += 1
+        self.switch_times.append(t)
+        self._begin_phase(t)
+        self._settle_since = None
+        for h in self.hooks:
+            h.on_phase_switch(self, t, self._phase)
 
     def _uncompensated_potential(self, state: PlantState) -> float:
         """``U = PE_true - PE_model`` at the state the plant is in, J: the potential of the gravity left uncompensated."""
@@ -493,8 +509,21 @@ class GuidedRun:
         return True
 
     def run(self, progress: Callable[[float], None] | None = None) -> None:
-        """Reset, then step until done; ``progress(t)`` is called every 0.5 s of simulated time."""
+        """Reset, then step until done; ``progress(t)`` is called every 0.5 s of simulated time.
+
+        The cycles run in C (:mod:`gac_cli.sim.fast_loop`: the same log, bit for bit) when every
+        per-cycle part has a C twin, else :meth:`step` by :meth:`step`; why not is logged once
+        per reason (:attr:`loop` says which loop ran).
+        """
+        from gac_cli.sim.fast_loop import PROGRESS_EVERY, FastLoop, fast_loop_refusal
+
         self.reset()
+        why = fast_loop_refusal(self)
+        self.loop = "c" if why is None else "python"
+        if why is None:
+            FastLoop(self, PROGRESS_EVERY if progress is not None else 0).run_to_end(progress)
+            return
+        _say_python_loop(why)
         while not self.step():
             if progress is not None and self._k % 500 == 0:
                 progress(self.t)
@@ -575,7 +604,22 @@ class GuidedRun:
             delay_cycles=self.plant.delay_cycles,
             start_psi=start_psi(self.world, self.q_init, self.plant.robot),
             person=person_report(self.operator, len(self.world.phases)),
+            loop=self.loop,
         )
+
+
+_said: set[str] = set()
+
+
+def _say_python_loop(why: str) -> None:
+    """Log once per reason that a run's cycles run in Python (at INFO where the user asked for Python)."""
+    if why in _said:
+        return
+    _said.add(why)
+    chosen = why.startswith(("the controller runs in Python", "GAC_LOOP_BACKEND", "GAC_OPERATOR_BACKEND"))
+    log.log(
+        logging.INFO if chosen else logging.WARNING, "the run's loop runs in Python (slower, the same results): %s", why
+    )
 
 
 def start_psi(task: TaskModel, q0: Array | None = None, robot: RobotModel | None = None) -> float:
@@ -661,7 +705,8 @@ def simulate(
         )
     if operator is None or isinstance(operator, str):
         subject = default_subject() if subject is None else subject
-        operator = make_operator(DEFAULT_OPERATOR if operator is None else operator, subject, dt=dt)
+        # the person's arm in C where it can be (sim/operator_native.py: the same wrenches, bit for bit)
+        operator = make_native_or_python_operator(DEFAULT_OPERATOR if operator is None else operator, subject, dt=dt)
     run = GuidedRun(
         task,
         controller,
