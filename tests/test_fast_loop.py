@@ -14,9 +14,10 @@ import logging
 
 import numpy as np
 import pytest
-from helpers import library_task
+from helpers import ROOT, library_task
 
 from gac_cli.codegen import compiler
+from gac_cli.controllers.safety import Flag
 from gac_cli.export.controller import make_backend_controller
 from gac_cli.sim import log as sim_log
 from gac_cli.sim import run as sim_run
@@ -171,4 +172,46 @@ def test_a_plant_that_diverges_ends_both_loops_alike(monkeypatch):
     a, b = both(monkeypatch, "cutting", "gac", 0, duration=1.0)
     assert b.status.startswith("diverged: plant: simulation diverged at t=0.2010 s"), b.status
     assert len(b.log) == 201
+    assert_same(a, b)
+
+
+@pytest.mark.parametrize(
+    ("cell", "controller", "subject", "duration"),
+    [(3, "gac", 0, 6.0), (10, "dc", 5, 6.0), (7, "gac", 15, None)],  # the last leaves the tube
+)
+def test_a_wrong_model_the_world_tracked_in_c(monkeypatch, cell, controller, subject, duration):
+    """Section VII's study: the controller's model of the cutting task is shifted or turned; the world's errors
+    come from a second tracker (in C too), the controller's own are the log's model_* series."""
+    from gac_cli.app.study import load_study, setup_cell
+    from gac_cli.robot.arm import task_robot
+
+    study = load_study(str(ROOT / "task_library" / "studies" / "perception_error.yaml"))
+    setup = setup_cell(study, study.cells()[cell])
+    out = {}
+    for loop in ("python", "c"):
+        monkeypatch.setenv("GAC_LOOP_BACKEND", "python" if loop == "python" else "")
+        ctrl = make_backend_controller(setup.model, controller, "c", task_robot(setup.model))
+        out[loop] = simulate(setup.world, ctrl, subject, model=setup.model, q0=setup.q0, duration=duration)
+    a, b = out["python"], out["c"]
+    assert (a.loop, b.loop) == ("python", "c")
+    assert not np.array_equal(b.log.psi, b.log.model_psi)  # two trackers: the world's and the model's
+    assert_same(a, b)
+    if duration is None:  # outside the tube, the barrier capped: flags that are not a saturation (Flag.TORQUE)
+        assert np.any(b.log.flags & int(Flag.OUTSIDE)) and not b.log.saturated.any()
+
+
+def test_saturation_counts_alike(monkeypatch):
+    """A plant whose drives give at most 8 Nm: the plant clips (its SATURATED bit) and the controller limits its
+    own torque (Flag.TORQUE); both loops log the same saturated cycles and count the same clipped steps."""
+    task = library_task("cutting")
+    out = {}
+    for loop in ("python", "c"):
+        monkeypatch.setenv("GAC_LOOP_BACKEND", "python" if loop == "python" else "")
+        person = sim_run.make_native_or_python_operator("corrective", sim_run.default_subject())
+        run = GuidedRun(task, make_backend_controller(task, "gac", "c"), person, duration=1.0)
+        run.plant.tau_limit = 8.0
+        run.run()
+        out[loop] = run.result()
+    a, b = out["python"], out["c"]
+    assert b.loop == "c" and b.saturated_steps > 0 and b.log.saturated.any()
     assert_same(a, b)

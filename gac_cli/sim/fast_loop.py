@@ -30,6 +30,7 @@ from typing import TYPE_CHECKING, Any, Protocol, cast
 import numpy as np
 
 from gac_cli.codegen import load_c_library
+from gac_cli.controllers.safety import Flag
 from gac_cli.pose import Pose
 from gac_cli.sim.environment import Plane, Sphere
 from gac_cli.sim.native import _mujoco_build_args
@@ -77,7 +78,7 @@ class _LoopStruct(ctypes.Structure):
     """The ctypes twin of ``gac_loop`` in loop.c (same fields, same order; the size is checked)."""
 
     _fields_ = [
-        ("nq", _I), ("m_max", _I), ("delay", _I), ("n_env", _I), ("window", _I),
+        ("nq", _I), ("m_max", _I), ("delay", _I), ("n_env", _I), ("window", _I), ("flag_torque", _I),
         ("dt", _D), ("settle_time", _D), ("settle_speed", _D), ("settle_rate", _D),
         ("n_max", _LL), ("progress_every", _LL),
         ("env", _Env * MAX_ENV),
@@ -89,6 +90,10 @@ class _LoopStruct(ctypes.Structure):
         ("op_abandoned", _VP), ("op_touching", _VP), ("op_touched", _VP), ("op_has_segment", _VP), ("op_u", _VP),
         ("op_events", _I), ("op_done", _VP), ("op_has_done_since", _VP), ("op_done_since", _VP), ("op_look_s", _VP),
         ("op_last_t", _VP),
+        ("separate_world", _I), ("m_world", _I), ("world_track", _VP), ("world_state", _VP),
+        ("world_z", _VP), ("world_out", _VP), ("world_pe", _VP), ("world_ang", _VP),
+        ("world_last_sigma", _D * MAX_M), ("w_sigma", _D * MAX_M), ("w_psi", _D), ("w_pe", _D), ("w_ang", _D),
+        ("world_calls", _LL), ("world_failures", _LL),
         ("plant_step", _VP), ("plant_lowpass", _VP), ("plant", _VP),
         ("p_tau", _VP), ("p_wop", _VP), ("p_wenv", _VP), ("p_out", _VP), ("p_excess", _VP), ("energy", _VP),
         ("sim_time", _VP),
@@ -112,7 +117,8 @@ class _LoopStruct(ctypes.Structure):
         ("log_sigma", _VP), ("log_psi", _VP), ("log_pe", _VP), ("log_ang", _VP),
         ("log_wop", _VP), ("log_wenv", _VP), ("log_storage", _VP), ("log_demand", _VP), ("log_work", _VP),
         ("log_phase", _VP), ("log_saturated", _VP), ("log_flags", _VP),
-        ("t_controller", _D), ("t_operator", _D), ("t_plant", _D),
+        ("log_msigma", _VP), ("log_mpsi", _VP), ("log_mpe", _VP), ("log_mang", _VP),
+        ("t_controller", _D), ("t_operator", _D), ("t_plant", _D), ("t_world", _D),
     ]  # fmt: skip
 
 
@@ -150,6 +156,16 @@ def _env(obj: Any) -> _Env:
     return e
 
 
+def _world_in_c(run: GuidedRun) -> bool:
+    """Every phase of the world's task has a tracker that runs in C (the fast solver on a compiled evaluator)."""
+    from gac_cli.nearest.tracker import NearestPoseTracker
+
+    anchor = np.concatenate((run.state.tool.p, run.state.tool.Q))
+    return all(NearestPoseTracker(ph, anchor=anchor)._track is not None for ph in run.world.phases) and all(
+        ph.m <= MAX_M for ph in run.world.phases
+    )
+
+
 def fast_loop_refusal(run: GuidedRun) -> str | None:
     """Why ``run`` cannot take the loop in C, in words (None: it can)."""
     from gac_cli.sim.log import LogRecorder
@@ -161,7 +177,7 @@ def fast_loop_refusal(run: GuidedRun) -> str | None:
     reasons = (
         (not hasattr(ctrl, "native_port"), "the controller runs in Python (--backend c runs it in C)"),
         (not isinstance(run.operator, NativeCompliantOperator), "the person's model has no C cycle here"),
-        (run._separate_world, "the controller's model is not the world's task"),
+        (run._separate_world and not _world_in_c(run), "the world's nearest pose has no C tracker here"),
         (run.sensors is not None, "sensor faults sit between the plant and the controller"),
         (run._disturbed, "the drives' noise or ripple, or gravity the controller does not compensate"),
         (plant._jitter > 0, "the actuation delay jitters"),
@@ -198,6 +214,7 @@ class FastLoop:
         from gac_cli.sim.run import SETTLE_RATE_RAD_S, SETTLE_SPEED_M_S, SETTLE_TIME_S
 
         L.window = int(run._poses.maxlen or 0)
+        L.flag_torque = int(Flag.TORQUE)
         L.dt, L.settle_time, L.settle_speed, L.settle_rate = run.dt, SETTLE_TIME_S, SETTLE_SPEED_M_S, SETTLE_RATE_RAD_S
         L.n_max, L.progress_every = run.n_max, progress_every
         for i, obj in enumerate(plant.environment):
@@ -274,6 +291,12 @@ class FastLoop:
         """Point the loop at the recorder's arrays (after a reset or a reallocation)."""
         rec, L = self.run.recorder, self.L
         rec._pack()  # nothing is kept as objects while the loop writes the arrays
+        if self.run._separate_world and rec._model_is_world:  # the controller's own errors apart (LogRecorder._pack)
+            for name in ("model_sigma", "model_psi", "model_position_error", "model_angle_error"):
+                world = rec._arrays[name.removeprefix("model_")]
+                rec._arrays[name] = np.empty_like(world)
+                rec._arrays[name][: rec._n] = world[: rec._n]
+            rec._model_is_world = False
         a = rec._arrays
         L.n, L.cap = rec._n, len(a["t"])
         names = {"t": "log_t", "q": "log_q", "qdot": "log_qdot", "tau": "log_tau", "x": "log_x", "v": "log_v",
@@ -281,6 +304,9 @@ class FastLoop:
                  "wrench_operator": "log_wop", "wrench_env": "log_wenv", "storage": "log_storage",
                  "torque_demand": "log_demand", "disturbance_work": "log_work", "phase": "log_phase",
                  "saturated": "log_saturated", "flags": "log_flags"}  # fmt: skip
+        if not rec._model_is_world:
+            names |= {"model_sigma": "log_msigma", "model_psi": "log_mpsi", "model_position_error": "log_mpe",
+                      "model_angle_error": "log_mang"}  # fmt: skip
         for key, field in names.items():
             setattr(L, field, _address(a[key]))
 
@@ -302,6 +328,20 @@ class FastLoop:
             L.switch_kind, L.switch_object, L.switch_threshold = 2, self._objects.get(sw.object, -1), sw.force_N
         elif sw is not None:
             raise RuntimeError(f"a switch the loop in C does not know: {type(sw).__name__}")
+        L.separate_world = int(run._separate_world)
+        if run._separate_world:  # the world's tracker of this phase (a new one at every phase)
+            tracker = run._world_tracker
+            ev, st = tracker.evaluator, tracker.evaluator.tracker_state
+            track: Any = tracker._track
+            L.world_track = ctypes.cast(track.func, _VP).value
+            L.world_state = track.args[0]
+            L.world_z, L.world_out = ctypes.addressof(ev.z), ctypes.addressof(ev.out)
+            T = type(st)
+            L.world_pe = ctypes.addressof(st) + T.position_error.offset
+            L.world_ang = ctypes.addressof(st) + T.angle_error.offset
+            L.m_world = tracker.m
+            L.world_last_sigma[: tracker.m] = list(tracker._sigma)
+            self._world = tracker
         plan = run.world_phase.spec.operator
         goal = run.path.goal
         L.goal_p[:], L.goal_Q[:] = goal.p.tolist(), goal.Q.tolist()
@@ -338,7 +378,15 @@ class FastLoop:
         run._t_controller += L.t_controller
         run._t_operator += L.t_operator
         run._t_plant += L.t_plant
-        L.t_controller = L.t_operator = L.t_plant = 0.0
+        run._t_world += L.t_world
+        if run._separate_world:  # the world tracker's own account, as its update() would have kept it
+            tracker = self._world
+            tracker.calls += int(L.world_calls)
+            tracker.failures += int(L.world_failures)
+            tracker.elapsed_s += L.t_world
+            tracker._sigma = list(L.world_last_sigma[: tracker.m])
+            L.world_calls = L.world_failures = 0
+        L.t_controller = L.t_operator = L.t_plant = L.t_world = 0.0
 
     # ------------------------------------------------------------------ the loop
 

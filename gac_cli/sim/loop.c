@@ -58,7 +58,6 @@
 #define OP_PLAN_ENDED 128
 #define OP_ABANDONED 256
 
-#define FLAG_TORQUE 1 /* controllers/safety.py Flag.TORQUE */
 
 #define ENV_SPHERE 1
 #define ENV_PLANE 2
@@ -68,6 +67,7 @@ typedef int (*gac_kin_fn)(const double* q, double* kin);
 typedef int (*gac_plant_step_fn)(void* plant);
 typedef void (*gac_plant_lowpass_fn)(void* plant);
 typedef int (*gac_op_cycle_fn)(void* op, double t, const double* p, const double* Q, const double* v, double* w);
+typedef int (*gac_track_fn)(void* tracker); /* newton.c's gac_track: one NearestPoseTracker.update */
 
 typedef struct {
   int kind;          /* ENV_SPHERE, ENV_PLANE */
@@ -81,6 +81,7 @@ typedef struct {
 typedef struct {
   /* ---- sizes and constants (set once) */
   int nq, m_max, delay, n_env, window;
+  int flag_torque; /* controllers/safety.py Flag.TORQUE: the controller limited the torque (the cycle saturated) */
   double dt, settle_time, settle_speed, settle_rate;
   long long n_max, progress_every;
   gac_env env[GAC_LOOP_MAX_ENV];
@@ -103,6 +104,15 @@ typedef struct {
    * (op_has_done_since) and say so once they have believed it for one look, op_look_s, at their last call */
   int *op_done, *op_has_done_since;
   double *op_done_since, *op_look_s, *op_last_t;
+  /* ---- the world's nearest pose, when the controller's model is not the world's task (GuidedRun: the world
+   * tracker, NearestPoseTracker._update_native on newton.c's gac_track) */
+  int separate_world, m_world;
+  gac_track_fn world_track;
+  void* world_state;
+  double *world_z, *world_out, *world_pe, *world_ang;
+  double world_last_sigma[GAC_LOOP_MAX_M]; /* the last sigma* solved (what a failed update reports) */
+  double w_sigma[GAC_LOOP_MAX_M], w_psi, w_pe, w_ang; /* this cycle's */
+  long long world_calls, world_failures;
   /* ---- the plant: gac_plant_step on its struct, and the struct's fields */
   gac_plant_step_fn plant_step;
   gac_plant_lowpass_fn plant_lowpass; /* 0: no torque filter */
@@ -138,8 +148,9 @@ typedef struct {
   signed char* log_phase;
   unsigned char* log_saturated;
   int* log_flags;
+  double *log_msigma, *log_mpsi, *log_mpe, *log_mang; /* the controller's own (model_*), with a separate world */
   /* ---- seconds per part */
-  double t_controller, t_operator, t_plant;
+  double t_controller, t_operator, t_plant, t_world;
 } gac_loop;
 
 int gac_loop_size(void) { return (int)sizeof(gac_loop); }
@@ -236,6 +247,23 @@ static int at_goal(const gac_loop* L) {
   return still_on_average(L);
 }
 
+/* The world's nearest pose at the cycle's tool pose (NearestPoseTracker._update_native, ._failure). */
+static void world_update(gac_loop* L) {
+  int i, m = L->m_world, status;
+  memcpy(L->world_z + m, L->p, 3 * sizeof(double));
+  memcpy(L->world_z + m + 3, L->Q, 4 * sizeof(double));
+  status = L->world_track(L->world_state);
+  L->world_calls += 1;
+  if (status == 0 || status == 3) {
+    for (i = 0; i < m; ++i) L->w_sigma[i] = L->world_last_sigma[i] = L->world_z[i];
+    L->w_psi = L->world_out[0], L->w_pe = *L->world_pe, L->w_ang = *L->world_ang;
+  } else {
+    for (i = 0; i < m; ++i) L->w_sigma[i] = L->world_last_sigma[i];
+    L->w_psi = L->w_pe = L->w_ang = NAN;
+    L->world_failures += 1;
+  }
+}
+
 /* One log row: the cycle that started at k from the state in L (before the plant step). */
 static void log_row(gac_loop* L, int flags, int saturated) {
   long long r = L->n;
@@ -247,10 +275,19 @@ static void log_row(gac_loop* L, int flags, int saturated) {
   memcpy(L->log_x + r * 7, L->p, 3 * sizeof(double));
   memcpy(L->log_x + r * 7 + 3, L->Q, 4 * sizeof(double));
   memcpy(L->log_v + r * 6, L->v, 6 * sizeof(double));
-  for (i = 0; i < mm; ++i) L->log_sigma[r * mm + i] = i < L->m ? L->out_sigma[i] : NAN;
-  L->log_psi[r] = have_nearest ? L->out_psi5[0] : NAN;
-  L->log_pe[r] = have_nearest ? L->out_psi5[1] : NAN;
-  L->log_ang[r] = have_nearest ? L->out_psi5[2] : NAN;
+  if (L->separate_world) { /* the world's errors under the usual names, the controller's as model_* */
+    for (i = 0; i < mm; ++i) L->log_sigma[r * mm + i] = i < L->m_world ? L->w_sigma[i] : NAN;
+    L->log_psi[r] = L->w_psi, L->log_pe[r] = L->w_pe, L->log_ang[r] = L->w_ang;
+    for (i = 0; i < mm; ++i) L->log_msigma[r * mm + i] = i < L->m ? L->out_sigma[i] : NAN;
+    L->log_mpsi[r] = have_nearest ? L->out_psi5[0] : NAN;
+    L->log_mpe[r] = have_nearest ? L->out_psi5[1] : NAN;
+    L->log_mang[r] = have_nearest ? L->out_psi5[2] : NAN;
+  } else {
+    for (i = 0; i < mm; ++i) L->log_sigma[r * mm + i] = i < L->m ? L->out_sigma[i] : NAN;
+    L->log_psi[r] = have_nearest ? L->out_psi5[0] : NAN;
+    L->log_pe[r] = have_nearest ? L->out_psi5[1] : NAN;
+    L->log_ang[r] = have_nearest ? L->out_psi5[2] : NAN;
+  }
   memcpy(L->log_wop + r * 6, L->w_op, 6 * sizeof(double));
   memcpy(L->log_wenv + r * 6, L->w_env, 6 * sizeof(double));
   L->log_phase[r] = (signed char)L->phase;
@@ -333,7 +370,13 @@ int gac_loop_run(gac_loop* L) {
           L->done = 1;
           return GAC_LOOP_END_ABANDONED; /* the person gave up: the run ends here, this cycle not logged */
         }
-        /* 3. the storage from the true state: kinetic energy + the controller's stored energy */
+        /* 3. the world's nearest pose at the true tool pose (when it is not the controller's model), and the
+         *    storage from the true state: kinetic energy + the controller's stored energy */
+        if (L->separate_world) {
+          t0 = now_s();
+          world_update(L);
+          L->t_world += now_s() - t0;
+        }
         L->storage = L->energy[1] + (ints[6] ? L->out_psi5[4] : NAN);
         flags = ints[1];
         /* 4. the plant (Plant.step: the filter, the delay queue, the compiled step, the environment) */
@@ -356,7 +399,7 @@ int gac_loop_run(gac_loop* L) {
         memcpy(L->p_wenv, L->w_env, 6 * sizeof(double));
         bits = L->plant_step(L->plant);
         if (bits & PLANT_TORQUE_NOT_FINITE) {
-          log_row(L, flags, flags & FLAG_TORQUE);
+          log_row(L, flags, flags & L->flag_torque);
           L->done = 1;
           return GAC_LOOP_END_TORQUE;
         }
@@ -364,14 +407,14 @@ int gac_loop_run(gac_loop* L) {
         if (saturated) L->saturated_steps += 1;
         L->steps += 1;
         if (bits & PLANT_STATE_NOT_FINITE) {
-          log_row(L, flags, flags & FLAG_TORQUE);
+          log_row(L, flags, flags & L->flag_torque);
           L->done = 1;
           return GAC_LOOP_END_STATE;
         }
         t1 = now_s();
         L->t_plant += t1 - t0;
         /* the cycle's row, then the new state */
-        log_row(L, flags, saturated || (flags & FLAG_TORQUE));
+        log_row(L, flags, saturated || (flags & L->flag_torque));
         memcpy(L->q, L->p_out, nq * sizeof(double));
         memcpy(L->qdot, L->p_out + nq, nq * sizeof(double));
         memcpy(L->p, L->p_out + 2 * nq, 3 * sizeof(double));
