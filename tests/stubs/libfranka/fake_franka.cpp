@@ -10,6 +10,7 @@
 
 #include <cstdio>
 #include <cstdlib>
+#include <utility>
 #include <vector>
 
 namespace {
@@ -35,8 +36,6 @@ franka::RobotState state_of(size_t k) {
 }  // namespace
 
 namespace franka {
-class Network {};
-class ModelLibrary {};
 class RobotModelBase {};
 class Robot::Impl {};
 
@@ -52,10 +51,11 @@ Errors& Errors::operator=(Errors other) {
 }
 Errors::operator bool() const noexcept { return false; }
 Errors::operator std::string() const { return "[]"; }
-ControlException::ControlException(const std::string& what) noexcept : Exception(what) {}
+ControlException::ControlException(const std::string& what, std::vector<Record> log) noexcept
+    : Exception(what), log(std::move(log)) {}
 Torques::Torques(const std::array<double, 7>& torques) noexcept : tau_J(torques) {}
 
-Model::Model(franka::Network&, const std::string&) {}
+Model::Model(const std::string&) {}
 Model::~Model() noexcept = default;
 std::array<double, 42> Model::zeroJacobian(Frame frame, const franka::RobotState&) const {
   if (frame != Frame::kEndEffector) throw ModelException("the fake model only knows kEndEffector");
@@ -95,10 +95,7 @@ void Robot::setCollisionBehavior(const std::array<double, 7>& lt, const std::arr
 void Robot::setEE(const std::array<double, 16>&) {
   if (calls) std::fprintf(calls, "setEE\n");
 }
-Model Robot::loadModel() {
-  Network network;
-  return Model(network, "");
-}
+Model Robot::loadModel() { return Model(std::string()); }
 void Robot::control(std::function<Torques(const RobotState&, franka::Duration)> callback, bool limit_rate,
                     double cutoff_frequency) {
   if (calls) std::fprintf(calls, "control limit_rate=%d cutoff_frequency=%.17g\n", limit_rate ? 1 : 0, cutoff_frequency);

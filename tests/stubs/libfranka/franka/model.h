@@ -1,24 +1,25 @@
-// STUB of libfranka (https://github.com/frankaemika/libfranka) for compile and replay tests only.
-// Source: include/franka/model.h of libfranka 0.15.0, commit 155ddac80565975b58f53eb2feeb85b07a6b9e13 (2025-01-16),
-// Apache-2.0. Only the declarations gac's generated franka_main.cpp uses (and their overloads, so overload
-// resolution and default arguments are the real ones), signatures copied; no implementation.
+// STUB of libfranka (https://github.com/frankarobotics/libfranka, formerly frankaemika/libfranka) for compile and
+// replay tests only. Source: include/franka/model.h of libfranka 0.21.2, commit
+// 9f9304ec0ac897eff3219a67f612b959948535e2 (tag 0.21.2, 2026-04-29), Apache-2.0. Only the declarations gac's
+// generated franka_main.cpp uses (and their overloads, so overload resolution and default arguments are the real
+// ones), signatures copied; no implementation.
 #pragma once
 #include <array>
 #include <memory>
 #include <string>
 
+#include <franka/robot.h>
 #include <franka/robot_state.h>
 
 namespace franka {
 enum class Frame { kJoint1, kJoint2, kJoint3, kJoint4, kJoint5, kJoint6, kJoint7, kFlange, kEndEffector, kStiffness };
 
-class ModelLibrary;
-class Network;
 class RobotModelBase;
 
 class Model {
  public:
-  explicit Model(franka::Network& network, const std::string& urdf_model);
+  explicit Model(const std::string& urdf_model);  // since 0.18.0 (was Model(Network&, const std::string&))
+  explicit Model(std::unique_ptr<RobotModelBase> robot_model);
   Model(Model&& model) noexcept;
   Model& operator=(Model&& model) noexcept;
   ~Model() noexcept;
@@ -46,7 +47,6 @@ class Model {
   Model& operator=(const Model&) = delete;
 
  private:
-  std::unique_ptr<ModelLibrary> library_;
   std::unique_ptr<RobotModelBase> robot_model_;
 };
 }  // namespace franka

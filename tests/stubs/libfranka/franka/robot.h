@@ -1,7 +1,8 @@
-// STUB of libfranka (https://github.com/frankaemika/libfranka) for compile and replay tests only.
-// Source: include/franka/robot.h of libfranka 0.15.0, commit 155ddac80565975b58f53eb2feeb85b07a6b9e13 (2025-01-16),
-// Apache-2.0. Only the declarations gac's generated franka_main.cpp uses (and their overloads, so overload
-// resolution and default arguments are the real ones), signatures copied; no implementation.
+// STUB of libfranka (https://github.com/frankarobotics/libfranka, formerly frankaemika/libfranka) for compile and
+// replay tests only. Source: include/franka/robot.h of libfranka 0.21.2, commit
+// 9f9304ec0ac897eff3219a67f612b959948535e2 (tag 0.21.2, 2026-04-29), Apache-2.0. Only the declarations gac's
+// generated franka_main.cpp uses (and their overloads, so overload resolution and default arguments are the real
+// ones), signatures copied; no implementation.
 #pragma once
 #include <array>
 #include <functional>
@@ -16,6 +17,7 @@
 
 namespace franka {
 class Model;
+class RobotModelBase;
 
 class Robot {
  public:
@@ -26,8 +28,41 @@ class Robot {
   Robot(Robot&& other) noexcept;
   Robot& operator=(Robot&& other) noexcept;
   virtual ~Robot() noexcept;
-  // the torque-only loop; (the real header also has the motion-generator overloads, not used here)
+  // the torque-only loop, the one the glue uses (robot.h:179-181)
   void control(std::function<Torques(const RobotState&, franka::Duration)> control_callback,
+               bool limit_rate = false,
+               double cutoff_frequency = kDefaultCutoffFrequency);
+  // the other eight overloads (robot.h:207-413), not used: only so that the glue's call resolves as with the real set
+  void control(std::function<Torques(const RobotState&, franka::Duration)> control_callback,
+               std::function<JointPositions(const RobotState&, franka::Duration)> motion_generator_callback,
+               bool limit_rate = false,
+               double cutoff_frequency = kDefaultCutoffFrequency);
+  void control(std::function<Torques(const RobotState&, franka::Duration)> control_callback,
+               std::function<JointVelocities(const RobotState&, franka::Duration)> motion_generator_callback,
+               bool limit_rate = false,
+               double cutoff_frequency = kDefaultCutoffFrequency);
+  void control(std::function<Torques(const RobotState&, franka::Duration)> control_callback,
+               std::function<CartesianPose(const RobotState&, franka::Duration)> motion_generator_callback,
+               bool limit_rate = false,
+               double cutoff_frequency = kDefaultCutoffFrequency);
+  void control(std::function<Torques(const RobotState&, franka::Duration)> control_callback,
+               std::function<CartesianVelocities(const RobotState&, franka::Duration)> motion_generator_callback,
+               bool limit_rate = false,
+               double cutoff_frequency = kDefaultCutoffFrequency);
+  void control(std::function<JointPositions(const RobotState&, franka::Duration)> motion_generator_callback,
+               ControllerMode controller_mode = ControllerMode::kJointImpedance,
+               bool limit_rate = false,
+               double cutoff_frequency = kDefaultCutoffFrequency);
+  void control(std::function<JointVelocities(const RobotState&, franka::Duration)> motion_generator_callback,
+               ControllerMode controller_mode = ControllerMode::kJointImpedance,
+               bool limit_rate = false,
+               double cutoff_frequency = kDefaultCutoffFrequency);
+  void control(std::function<CartesianPose(const RobotState&, franka::Duration)> motion_generator_callback,
+               ControllerMode controller_mode = ControllerMode::kJointImpedance,
+               bool limit_rate = false,
+               double cutoff_frequency = kDefaultCutoffFrequency);
+  void control(std::function<CartesianVelocities(const RobotState&, franka::Duration)> motion_generator_callback,
+               ControllerMode controller_mode = ControllerMode::kJointImpedance,
                bool limit_rate = false,
                double cutoff_frequency = kDefaultCutoffFrequency);
   virtual RobotState readOnce();
@@ -52,7 +87,8 @@ class Robot {
   void setK(const std::array<double, 16>& EE_T_K);
   void automaticErrorRecovery();
   void stop();
-  Model loadModel();
+  Model loadModel();  // since 0.21.0 throws InvalidOperationException on a mobile robot (src/robot.cpp:345-351)
+  Model loadModel(std::unique_ptr<RobotModelBase> robot_model);
   ServerVersion serverVersion() const noexcept;
   Robot(const Robot&) = delete;
   Robot& operator=(const Robot&) = delete;

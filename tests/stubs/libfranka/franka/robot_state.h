@@ -1,7 +1,8 @@
-// STUB of libfranka (https://github.com/frankaemika/libfranka) for compile and replay tests only.
-// Source: include/franka/robot_state.h of libfranka 0.15.0, commit 155ddac80565975b58f53eb2feeb85b07a6b9e13 (2025-01-16),
-// Apache-2.0. Only the declarations gac's generated franka_main.cpp uses (and their overloads, so overload
-// resolution and default arguments are the real ones), signatures copied; no implementation.
+// STUB of libfranka (https://github.com/frankarobotics/libfranka, formerly frankaemika/libfranka) for compile and
+// replay tests only. Source: include/franka/robot_state.h of libfranka 0.21.2, commit
+// 9f9304ec0ac897eff3219a67f612b959948535e2 (tag 0.21.2, 2026-04-29), Apache-2.0. Only the declarations gac's
+// generated franka_main.cpp uses (and their overloads, so overload resolution and default arguments are the real
+// ones), signatures copied; no implementation.
 #pragma once
 #include <array>
 #include <ostream>
@@ -57,6 +58,8 @@ struct RobotState {
   std::array<double, 6> O_ddP_EE_c{};
   std::array<double, 7> theta{};
   std::array<double, 7> dtheta{};
+  std::array<std::array<float, 3>, 6> accelerometer_top{};  // since 0.18.0
+  std::array<std::array<float, 3>, 6> accelerometer_bottom{};
   Errors current_errors{};
   Errors last_motion_errors{};
   double control_command_success_rate{};
