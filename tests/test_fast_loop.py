@@ -126,7 +126,7 @@ def test_what_the_c_loop_cannot_take_runs_in_python_and_says_why(monkeypatch, ca
     run = GuidedRun(task, make_backend_controller(task, "gac", "c"), sim_run.make_native_or_python_operator(
         "corrective", sim_run.default_subject()))  # fmt: skip
     run.reset()
-    assert fast_loop_refusal(run) == "the person's model has no C cycle here"
+    assert fast_loop_refusal(run) == "the person is a Python object (CorrectiveOperator), not the C operator cycle"
 
 
 DIVERGE = r"""

@@ -53,6 +53,7 @@ class NativeController(Protocol):
 
     def sync_from_loop(self, cycles: int) -> None: ...
 
+
 log = logging.getLogger("gac.loop")
 
 #: the environment variable that asks for the Python loop ("python")
@@ -176,7 +177,10 @@ def fast_loop_refusal(run: GuidedRun) -> str | None:
     plant, ctrl = run.plant, run.controller
     reasons = (
         (not hasattr(ctrl, "native_port"), "the controller runs in Python (--backend c runs it in C)"),
-        (not isinstance(run.operator, NativeCompliantOperator), "the person's model has no C cycle here"),
+        (
+            not isinstance(run.operator, NativeCompliantOperator),
+            f"the person is a Python object ({type(run.operator).__name__}), not the C operator cycle",
+        ),
         (run._separate_world and not _world_in_c(run), "the world's nearest pose has no C tracker here"),
         (run.sensors is not None, "sensor faults sit between the plant and the controller"),
         (run._disturbed, "the drives' noise or ripple, or gravity the controller does not compensate"),

@@ -523,7 +523,8 @@ class GuidedRun:
         if why is None:
             FastLoop(self, PROGRESS_EVERY if progress is not None else 0).run_to_end(progress)
             return
-        _say_python_loop(why)
+        # gac's own scripted hands (gac stress) know they are Python: said at INFO, as a choice of the user is
+        _say_python_loop(why, chosen=type(self.operator).__module__.startswith("gac_cli.app."))
         while not self.step():
             if progress is not None and self._k % 500 == 0:
                 progress(self.t)
@@ -611,12 +612,12 @@ class GuidedRun:
 _said: set[str] = set()
 
 
-def _say_python_loop(why: str) -> None:
-    """Log once per reason that a run's cycles run in Python (at INFO where the user asked for Python)."""
+def _say_python_loop(why: str, chosen: bool = False) -> None:
+    """Log once per reason that a run's cycles run in Python (at INFO where the user, or gac, chose Python)."""
     if why in _said:
         return
     _said.add(why)
-    chosen = why.startswith(("the controller runs in Python", "GAC_LOOP_BACKEND", "GAC_OPERATOR_BACKEND"))
+    chosen = chosen or why.startswith(("the controller runs in Python", "GAC_LOOP_BACKEND", "GAC_OPERATOR_BACKEND"))
     log.log(
         logging.INFO if chosen else logging.WARNING, "the run's loop runs in Python (slower, the same results): %s", why
     )
