@@ -65,8 +65,8 @@ def run_single(
     (the input of an exported library's ``example``). ``faults``: the loop's conditions
     (:class:`~gac_cli.sim.faults.Faults`; the controller's model errors are applied to its robot model).
     ``delay_cycles``: the actuation delay the controller is told, cycles (None: the arm's interface's; the plant
-    delays as much plus ``faults.plant.extra_delay_cycles``). ``dc_variant``: the form of DC's law when ``controller`` is ``dc`` (a name of ``DC_VARIANTS``,
-    docs/dc_baseline.md; UnknownNameError for another name).
+    delays as much plus ``faults.plant.extra_delay_cycles``). ``dc_variant``: the form of DC's law when
+    ``controller`` is ``dc`` (a name of ``DC_VARIANTS``, docs/dc_baseline.md; UnknownNameError for another name).
     ``video`` (.mp4 or .gif) renders the run offscreen afterwards at ``video_size`` (needs the
     ``video`` extra, checked before the run: :func:`gac_cli.analysis.video.require_video`).
     """

@@ -225,8 +225,10 @@ class CController(Controller):
     def native_port(self) -> dict[str, Any]:
         """What the loop in C (``gac_cli.sim.fast_loop``) needs to run this controller's cycle without Python.
 
-        The addresses of ``NAME_step_q``, ``NAME_kinematics``, the context and its input and output structs
-        and of their fields, as ints; and :meth:`sync_from_loop` / the phase fields it reads and writes.
+        The addresses of ``NAME_step_q``, ``NAME_kinematics``, the context, its input and output structs and
+        the fields of those the loop reads and writes, as ints. Between events the loop counts the cycles in
+        the phase itself; :meth:`loop_phase`, :meth:`loop_check_switch` and :meth:`sync_from_loop` keep this
+        object's own account in step with it.
         """
         ctx, lib = self.context, self.library
         In, Out = type(ctx.input), type(ctx.output)
