@@ -104,6 +104,8 @@ __all__ = ["CorrectiveOperator"]
 NO_TRAVEL: Travel = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))  # a target given from outside: no direction of travel
 NO_ERROR: Error = (0.0,) * 6  # what a person who believes they are done corrects (a dead zone)
 SLOW_CALLS = 10  # the aim and the motor noise (sub-movements of hundreds of ms) are sampled every 10 calls
+#: the weight of the perception offset at the goal, offset_weight(1.0) (a constant: each look would cost 8 us in numpy)
+FADE_AT_GOAL = float(offset_weight(1.0))
 
 
 def lags(e: Error, travel: Travel, wait_p: float, wait_r: float) -> bool:
@@ -260,7 +262,7 @@ class CorrectiveOperator(PlannedSegments):
         # the person's perceptual threshold at the goal: DONE_Z of their own visual uncertainty there, in angle
         # no finer than vision resolves
         # (on a screen: across the line of sight here, along the error's direction at every look)
-        fade = float(offset_weight(1.0))
+        fade = FADE_AT_GOAL
         sd_p, sd_o = tr.visual_sd_m * fade, tr.orientation_sd_rad * rotation_weight * fade
         if view is not None:
             sd_p, sd_o = view.position_sd(sd_p, (0.0, 0.0, 0.0)), view.rotation_sd(sd_o, (0.0, 0.0, 0.0))
@@ -508,7 +510,7 @@ class CorrectiveOperator(PlannedSegments):
         error_m, error_rad = math.dist(p, ref_p), angle_between(q, ref_q)
         view = self._viewing
         if view is not None:  # on a screen the threshold depends on the error's direction (per camera axis)
-            tr, fade = self.traits, float(offset_weight(1.0))
+            tr, fade = self.traits, FADE_AT_GOAL
             d_p = (ref_p[0] - p[0], ref_p[1] - p[1], ref_p[2] - p[2])
             sd_p = view.position_sd(tr.visual_sd_m * fade, d_p)
             sd_o = view.rotation_sd(tr.orientation_sd_rad * self._rotation_weight * fade, rotvec_between(ref_q, q))
