@@ -733,3 +733,40 @@ def test_newton_c_compiles_with_the_strict_flags(tmp_path, m):
         [cc, *binding.CFLAGS, "-c", str(src), "-o", str(tmp_path / "n.o")], capture_output=True, text=True
     )
     assert r.returncode == 0, r.stderr
+
+
+def test_start_phase_at_a_given_sigma_agrees_with_python():
+    """``NAME_start_phase_at`` (gac drive's live switch onto the C library): the phase begins with the nearest-pose
+    search at a given sigma, as the Python controller's ``start_phase(..., sigma0=)``; from sigma0 instead the
+    search's window (11) could not reach the tool's sigma*, and the torque would differ."""
+    from gac_cli.errors import GacError
+    from gac_cli.export.controller import make_backend_controller
+    from gac_cli.pose import Pose
+    from gac_cli.robot.arm import task_robot
+    from gac_cli.robot.ik import solve_ik
+
+    task = library_task("cutting")
+    robot, ph = task_robot(task), task.phases[0]
+    q0 = np.radians(task.spec.robot.q0_deg)
+    x0 = robot.fk(q0)
+    anchor = np.concatenate((x0.p, x0.Q))
+    s = ph.sigma0 + 0.6 * (ph.upper - ph.sigma0)  # well along the arc
+    d = ph.desired(s, anchor)
+    ik = solve_ik(robot, Pose(d.p + np.array([0.002, 0.0, 0.0]), d.Q / np.linalg.norm(d.Q)), q0)
+    assert ik.success
+    runs = {}
+    for backend, start in (("python", s), ("c", s), ("c", None)):
+        ctrl = make_backend_controller(task, "gac", backend, robot)
+        ctrl.start_phase(ph, anchor, sigma0=start)
+        taus, sigmas = [], []
+        for k in range(5):
+            taus.append(ctrl.command(FRIState(k * 1e-3, ik.q, np.zeros(robot.nq), np.zeros(6))))
+            sigmas.append(np.array(ctrl.info.sigma))
+        runs[(backend, start is None)] = (np.array(taus), np.array(sigmas))
+    (tp, sp), (tc, sc), (t0, s0) = runs[("python", False)], runs[("c", False)], runs[("c", True)]
+    assert np.allclose(tc, tp, rtol=1e-9, atol=1e-9) and np.allclose(sc, sp, atol=1e-9)
+    # from sigma0 the first cycle's window [sigma0 - alpha, sigma0 + alpha] cannot reach the tool's sigma*
+    assert s0[0, 0] <= ph.sigma0[0] + ph.alpha[0] + 1e-12 < sc[0, 0] - 0.02 and not np.allclose(t0[0], tp[0], atol=1e-3)
+    c = make_backend_controller(task, "gac", "c", robot)
+    with pytest.raises(GacError, match="start_phase"):
+        c.start_phase(ph, anchor, sigma0=ph.upper + 1.0)  # outside the box: refused, with the arguments

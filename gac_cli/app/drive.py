@@ -68,9 +68,10 @@ from gac_cli.app.drive_device import (
     open_spacemouse,
 )
 from gac_cli.app.output import dump_json, write_atomic
-from gac_cli.controllers import CONTROLLERS, make_controller
+from gac_cli.controllers import CONTROLLERS
 from gac_cli.controllers.base import Controller
 from gac_cli.errors import GacError
+from gac_cli.export.controller import make_backend_controller, resolve_backend
 from gac_cli.export.record import RecordedStates, StateRecorder, write_states_csv
 from gac_cli.pose import Pose
 from gac_cli.robot.arm import interface_of, task_robot
@@ -150,6 +151,8 @@ class DriveConfig:
     states_csv: bool = True
     task_source: str = ""  #: the task as given (a library name or a file), recorded for the replay
     max_wall_s: float | None = None  #: end the session after this much wall time (None: when the person ends it)
+    #: where the controllers run: auto (the task's exported C library where it can, said once), c or python
+    backend: str = "auto"
 
     def cycle(self) -> list[str]:
         names = [self.controller, *[c for c in self.controllers if c != self.controller]]
@@ -320,6 +323,8 @@ class DriveSession:
             raise GacError(f"unknown device '{config.device}': valid are {', '.join(DEVICES)}")
         self.robot = task_robot(task)
         self.interface = interface_of(task)
+        #: where the controllers run (auto resolved once: c, the task's library, or python)
+        self.backend = resolve_backend(config.backend, task, self.robot, dt=self.interface.period_s)
         self.hand = DeviceHand(hand_impedance(stiffness=config.hand_stiffness, damping=config.hand_damping))
         self.states = StateRecorder() if config.states_csv else None
         self.hands = HandRecorder()
@@ -381,7 +386,14 @@ class DriveSession:
     # ------------------------------------------------------------ controllers
 
     def _controller(self, name: str) -> Controller:
-        return make_controller(name, self.robot, delay_cycles=self.interface.delay_cycles, dt=self.interface.period_s)
+        return make_backend_controller(
+            self.task,
+            name,
+            self.backend,
+            self.robot,
+            delay_cycles=self.interface.delay_cycles,
+            dt=self.interface.period_s,
+        )
 
     def _new_segment(self) -> None:
         p = self.run.plant
@@ -397,8 +409,9 @@ class DriveSession:
         run = self.run
         old = run.controller
         new = self._controller(name)
-        tracker = getattr(old, "tracker", None)
-        anchor = tracker.anchor if tracker is not None else np.concatenate((run.state.tool.p, run.state.tool.Q))
+        anchor = getattr(old, "phase_anchor", None)  # where the phase began (Controller, CController)
+        if anchor is None:
+            anchor = np.concatenate((run.state.tool.p, run.state.tool.Q))
         sigma = None
         info = getattr(old, "info", None)
         ph = run.phase
@@ -736,7 +749,7 @@ class DriveSession:
             "device": cfg.device,
             "hand": _hand_dict(self.hand),
             "viewing": viewing_summary(self.task.spec.viewing),
-            "backend": "python",
+            "backend": self.backend,
             "run_of_session": trial.index,
             "start_s": t0,  #: where this stretch began in its run (0: at q0; later: a live controller switch)
             "completed": result.completed,

@@ -9,6 +9,7 @@ from rich.markup import escape
 from rich.table import Table
 
 from gac_cli.cli.common import (
+    BACKEND_HELP,
     BASE_HELP,
     DEFAULT_TASK,
     EXIT_FAILED,
@@ -20,6 +21,7 @@ from gac_cli.cli.common import (
     err_console,
     fail,
     load_task_or_exit,
+    parse_backend,
     parse_controller,
     print_json,
     task_on_robot_or_exit,
@@ -73,6 +75,7 @@ def drive_cmd(
     video: Path | None = typer.Option(None, "--video", help="With --replay: the video to write (.mp4 or .gif)."),
     video_size: str = typer.Option("640x480", "--video-size", help="Video frame size, WIDTHxHEIGHT pixels."),
     as_json: bool = typer.Option(False, "--json", help="Print the session's report as JSON."),
+    backend: str = typer.Option("auto", "--backend", help=BACKEND_HELP, parser=parse_backend),
 ) -> None:
     """Guide the simulated arm yourself: MuJoCo's viewer on the scene of `gac show`, your hand a spring to the tool.
 
@@ -127,6 +130,7 @@ def drive_cmd(
         duration_s=duration,
         states_csv=states_csv,
         task_source=str(source),
+        backend=backend,
     )
     try:
         report = drive(model, config)

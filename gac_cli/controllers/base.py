@@ -178,6 +178,11 @@ class Controller(ABC):
         self._joint_damping = bool(np.any(self.Dq != 0.0))
         self._switched = True  # a transition: the next command blends from the last one (if there was one)
 
+    @property
+    def phase_anchor(self) -> Array | None:
+        """The anchor ``[p; Q]`` the current phase began at (None before the first phase)."""
+        return None if self.tracker is None else np.asarray(self.tracker.anchor, float).copy()
+
     def on_phase(self, phase: PhaseModel) -> None:  # noqa: B027  (an optional hook, not abstract)
         """Hook for subclasses: reset per-phase state."""
 

@@ -172,6 +172,7 @@ class ExportedLibrary:
         vp = ctypes.c_void_p
         self.init = self._fn("init", ctypes.c_int, [vp, vp])
         self.start_phase = self._fn("start_phase", ctypes.c_int, [vp, ctypes.c_int, vp])
+        self.start_phase_at = self._fn("start_phase_at", ctypes.c_int, [vp, ctypes.c_int, vp, vp])
         self.step = self._fn("step", ctypes.c_int, [vp, vp, vp])
         self.step_q: Any = self._fn("step_q", ctypes.c_int, [vp, vp, vp]) if self.with_kinematics else None
         self.kinematics: Any = self._fn("kinematics", ctypes.c_int, [vp, vp]) if self.with_kinematics else None
@@ -312,10 +313,14 @@ class CContext:
         self._energy = ctypes.c_double(0.0)
         self._kin = lib.Kin() if lib.with_kinematics else None
 
-    def start_phase(self, phase: int, anchor: Any) -> int:
-        """``NAME_start_phase``: 0 (ok) or 4 (bad argument)."""
+    def start_phase(self, phase: int, anchor: Any, sigma: Any = None) -> int:
+        """``NAME_start_phase`` (``sigma`` None) or ``NAME_start_phase_at`` from ``sigma``: 0 (ok) or 4 (bad argument)."""
         self._anchor[:] = [float(v) for v in np.asarray(anchor, float).reshape(7)]
-        return int(self.lib.start_phase(self._ptr, int(phase), ctypes.addressof(self._anchor)))
+        if sigma is None:
+            return int(self.lib.start_phase(self._ptr, int(phase), ctypes.addressof(self._anchor)))
+        s = np.asarray(sigma, float).reshape(-1)
+        at = (ctypes.c_double * max(1, len(s)))(*s.tolist())
+        return int(self.lib.start_phase_at(self._ptr, int(phase), ctypes.addressof(self._anchor), ctypes.addressof(at)))
 
     def stored_energy(self, psi: float) -> float:
         """``NAME_stored_energy`` at ``psi``: J, or NaN where it is undefined."""

@@ -124,18 +124,25 @@ class CController(Controller):
     # ----------------------------------------------------------------- phases
 
     def start_phase(self, phase: PhaseModel, anchor: Array, sigma0: Array | None = None) -> None:
-        """The run begins ``phase`` at ``anchor``: the library's own switch must agree (next step), or it is forced."""
-        if sigma0 is not None:
-            raise GacError("the exported library starts every phase at its initial sigma (sigma0 cannot be set)")
+        """The run begins ``phase`` at ``anchor``: the library's own switch must agree (next step), or it is forced.
+
+        ``sigma0``: where the nearest-pose search starts (None: the phase's initial sigma); given, the phase
+        is forced at it (``NAME_start_phase_at``: a task handed over from another controller).
+        """
         index = next((i for i, p in enumerate(self.model.phases) if p is phase), None)
         if index is None:
             raise GacError(f"phase '{phase.name}' is not a phase of the library's task '{self.model.name}'")
         self.phase = phase
         self._run_phase, self._run_anchor = index, np.asarray(anchor, float).copy()
-        if index == self._c_phase + 1 and self._cycles > 0 and self._c_phase >= 0:
+        if sigma0 is None and index == self._c_phase + 1 and self._cycles > 0 and self._c_phase >= 0:
             self._expected = index  # the library switches by itself at its next step
             return
-        self._force(index, self._run_anchor)
+        self._force(index, self._run_anchor, sigma0)
+
+    @property
+    def phase_anchor(self) -> Array:
+        """The anchor ``[p; Q]`` the current phase began at (what another controller taking over needs)."""
+        return self._run_anchor.copy()
 
     def set_dc_parameters(self, dc: DCParameters) -> None:
         """Give the library's DC law these parameters (a fresh context: call before the run)."""
@@ -152,11 +159,12 @@ class CController(Controller):
         self._ints, self._doubles, self._offsets = ctx.ints, ctx.doubles, ctx.offsets
         self._c_phase, self._cycles, self._expected = -1, 0, None
 
-    def _force(self, index: int, anchor: Array) -> None:
-        status = self.context.start_phase(index, anchor)
+    def _force(self, index: int, anchor: Array, sigma: Array | None = None) -> None:
+        status = self.context.start_phase(index, anchor, sigma)
         if status != 0:
+            at = "" if sigma is None else f", sigma {np.asarray(sigma, float).tolist()}"
             raise GacError(
-                f"{self.library.name}_start_phase({index}) failed (status {status}): anchor {anchor.tolist()}"
+                f"{self.library.name}_start_phase({index}) failed (status {status}): anchor {anchor.tolist()}{at}"
             )
         self._c_phase, self._cycles, self._expected = index, 0, None
 

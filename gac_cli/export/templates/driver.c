@@ -1528,18 +1528,22 @@ static void gacx_gac_command(gacx_ctx* c, const double* tau) {
 }
 
 /* ---- phases ---- */
-static int gacx_begin_phase(gacx_ctx* c, int phase, const double* anchor) {
+/* Begin `phase` at `anchor`, its nearest-pose search starting from `sigma` (NULL: the phase's sigma0). */
+static int gacx_begin_phase_at(gacx_ctx* c, int phase, const double* anchor, const double* sigma) {
   const gacx_phase_info* ph;
   double *z, gc[7];
   int i, m, L_PD;
   if (phase < 0 || phase >= GACX_N_PHASES || !anchor || !gacx_finite(anchor, 7)) return GACX_BAD_ARGUMENT;
   ph = &gacx_phases[phase];
   m = ph->m;
+  if (!sigma) sigma = ph->sigma0;
+  for (i = 0; i < m; ++i) /* finite and inside the phase's sigma box */
+    if (!(isfinite(sigma[i]) && ph->lower[i] <= sigma[i] && sigma[i] <= ph->upper[i])) return GACX_BAD_ARGUMENT;
   L_PD = 1 + m + m * m;
   z = c->z;
   memset(c->z, 0, sizeof c->z);
   for (i = 0; i < 7; ++i) z[m + 7 + i] = anchor[i];
-  for (i = 0; i < m; ++i) z[i] = ph->sigma0[i];
+  for (i = 0; i < m; ++i) z[i] = sigma[i];
   ph->eval(z, c->out, c->iw, c->w);
   if (!gacx_finite(c->out + L_PD, 7)) return GACX_BAD_ARGUMENT; /* xd(sigma0) */
   if (ph->solver == GACX_SOLVER_CLOSED && ph->gc_index >= 0) {
@@ -1557,7 +1561,7 @@ static int gacx_begin_phase(gacx_ctx* c, int phase, const double* anchor) {
   }
   c->phase = phase;
   memcpy(c->anchor, anchor, sizeof c->anchor);
-  for (i = 0; i < m; ++i) c->sigma[i] = ph->sigma0[i];
+  for (i = 0; i < m; ++i) c->sigma[i] = sigma[i];
   for (i = 0; i < 3; ++i) c->pd[i] = c->out[L_PD + i];
   for (i = 0; i < 4; ++i) c->qd[i] = c->out[L_PD + 3 + i];
   memcpy(c->Dq, ph->Dq, sizeof c->Dq);
@@ -1605,7 +1609,7 @@ static void gacx_maybe_switch(gacx_ctx* c, const gacx_input* in, const gacx_kin*
   if (!holds || !accepted) return; /* not accepted: try again on the next accepted sample */
   for (i = 0; i < 3; ++i) anchor[i] = kin_raw->p[i];
   for (i = 0; i < 4; ++i) anchor[3 + i] = kin_raw->Q[i];
-  if (gacx_begin_phase(c, c->phase + 1, anchor) == GACX_OK) o->switched = 1;
+  if (gacx_begin_phase_at(c, c->phase + 1, anchor, NULL) == GACX_OK) o->switched = 1;
 }
 
 /* Controller._blend: the transition blend (docs/safety.md 3.9). At a safe-stop entry or release (the stop flags of
@@ -1865,7 +1869,12 @@ int gacx_init(gacx_ctx* ctx, const gacx_params* params) {
 
 int gacx_start_phase(gacx_ctx* ctx, int phase, const double anchor[7]) {
   if (!ctx || !ctx->initialised) return GACX_BAD_ARGUMENT;
-  return gacx_begin_phase(ctx, phase, anchor);
+  return gacx_begin_phase_at(ctx, phase, anchor, NULL);
+}
+
+int gacx_start_phase_at(gacx_ctx* ctx, int phase, const double anchor[7], const double* sigma) {
+  if (!ctx || !ctx->initialised || !sigma) return GACX_BAD_ARGUMENT;
+  return gacx_begin_phase_at(ctx, phase, anchor, sigma);
 }
 
 static int gacx_bad_call(gacx_output* out) {

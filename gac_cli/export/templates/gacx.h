@@ -248,6 +248,12 @@ int gacx_init(gacx_ctx* ctx, const gacx_params* params);
    forces a phase). GACX_OK or GACX_BAD_ARGUMENT (index, anchor not finite, xd(sigma0) not finite). */
 int gacx_start_phase(gacx_ctx* ctx, int phase, const double anchor[7]);
 
+/* The same, with the nearest-pose search starting from `sigma` (the phase's m values, inside its sigma
+   box) instead of the initial sigma: to hand a running task over from another controller at the sigma*
+   it had reached (gac drive's live controller switch). GACX_OK or GACX_BAD_ARGUMENT (also for a sigma
+   that is not finite or outside the box). */
+int gacx_start_phase_at(gacx_ctx* ctx, int phase, const double anchor[7], const double* sigma);
+
 /* One control cycle from in (t, q, qdot, wrench_ext, wrench_contact, p, Q, J, M, g): fills out and
    returns out->status. First the current phase's switch condition is checked (sigma*: the previous
    cycle's; contact: |in->wrench_contact[0:3]| >= force_N), then the law runs in the (new) phase. */
